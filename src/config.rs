@@ -1,0 +1,699 @@
+//! Parameters: raw serde structs in parameter-file units (mm, µm, deg, rpm), then
+//! [`RawParams::validate`] into checked SI [`Params`].
+//!
+//! Layering: the built-in `params/default.yaml` (compiled in), then an optional user file in
+//! the same ROS 2 form (it only needs the keys it changes), then `name=value` overrides. Every
+//! value keeps the name of the source that set it, so an error names the file, the key, the
+//! value and the reason. ROS parameter updates (a later edge) go through [`ParamLayers::set`]
+//! and the same validation.
+//!
+//! This module parses text; it never touches the file system (the CLI reads files).
+
+use std::collections::BTreeMap;
+use std::f64::consts::PI;
+
+use serde::{Deserialize, Serialize};
+use serde_json::{Map, Value};
+
+use crate::error::ConfigError;
+
+/// The text of `params/default.yaml`, compiled in: the single home of every default value.
+pub const DEFAULT_PARAMS_YAML: &str = include_str!("../params/default.yaml");
+/// The name the defaults are reported under in error messages.
+pub const DEFAULT_PARAMS_NAME: &str = "params/default.yaml";
+/// The ROS 2 node name whose `ros__parameters` a params file provides.
+pub const NODE_NAME: &str = "gearbox_sim";
+
+/// Parameters exactly as written in a params file: units in the names, no checks yet.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawParams {
+    pub pinion_teeth: u32,
+    pub wheel_teeth: u32,
+    pub normal_module_mm: f64,
+    pub normal_pressure_angle_deg: f64,
+    pub helix_angle_deg: f64,
+    pub face_width_mm: f64,
+    pub addendum_coefficient: f64,
+    pub dedendum_coefficient: f64,
+    pub youngs_modulus_gpa: f64,
+    pub poisson_ratio: f64,
+    pub density_kg_per_m3: f64,
+    pub pinion_bore_radius_mm: f64,
+    pub wheel_bore_radius_mm: f64,
+    pub load_torque_nm: f64,
+    pub wear_coefficient_m2_per_n: f64,
+    pub wear_steps: u32,
+    pub surface_roughness_um: f64,
+    pub lubricant_viscosity_pa_s: f64,
+    pub friction_min_sliding_speed_m_per_s: f64,
+    pub friction_mu_max: f64,
+    pub mesh_slices: u32,
+    pub profile_points: u32,
+    pub mesh_table_points: u32,
+    pub speed_rpm: f64,
+    pub wear_cycles: f64,
+}
+
+/// Gear pair macro-geometry (SI).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GearPairParams {
+    /// Teeth on the driving pinion (gear 1), z₁.
+    pub z1: u32,
+    /// Teeth on the wheel (gear 2), z₂.
+    pub z2: u32,
+    /// Normal module m_n, m.
+    pub normal_module: f64,
+    /// Normal pressure angle α_n, rad.
+    pub normal_pressure_angle: f64,
+    /// Helix angle β at the pitch cylinder, rad.
+    pub helix_angle: f64,
+    /// Face width b, m (both gears).
+    pub face_width: f64,
+    /// Addendum coefficient h_a* (addendum = h_a* m_n).
+    pub addendum_coefficient: f64,
+    /// Dedendum coefficient h_f* (dedendum = h_f* m_n).
+    pub dedendum_coefficient: f64,
+    /// Bore (inner) radius of the pinion blank, m.
+    pub bore_radius_1: f64,
+    /// Bore (inner) radius of the wheel blank, m.
+    pub bore_radius_2: f64,
+}
+
+/// Linear-elastic isotropic material of both gears (SI).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Material {
+    /// Young's modulus E, Pa.
+    pub youngs_modulus: f64,
+    /// Poisson ratio ν, dimensionless.
+    pub poisson_ratio: f64,
+    /// Density ρ, kg/m³.
+    pub density: f64,
+}
+
+impl Material {
+    /// Shear modulus G = E / (2 (1 + ν)), Pa.
+    pub fn shear_modulus(&self) -> f64 {
+        self.youngs_modulus / (2.0 * (1.0 + self.poisson_ratio))
+    }
+}
+
+/// Wear law constants (SPEC section 1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WearParams {
+    /// Archard wear coefficient k_s, m²/N (= 1/Pa).
+    pub coefficient: f64,
+    /// Number of load-redistribution steps over N_s.
+    pub steps: u32,
+}
+
+/// Mixed-lubrication friction constants (SPEC section 4).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrictionParams {
+    /// Average surface roughness R_avg, m.
+    pub roughness: f64,
+    /// Dynamic viscosity of the lubricant η, Pa·s.
+    pub viscosity: f64,
+    /// Floor on |v_s| inside the logarithm, m/s (bounds µ at the pitch line).
+    pub min_sliding_speed: f64,
+    /// Upper clamp of µ, dimensionless.
+    pub mu_max: f64,
+}
+
+/// Numerical discretisation of the mesh model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeshDiscretisation {
+    /// Slices along the face width.
+    pub slices: usize,
+    /// Points along the path of contact (wear profiles, tooth compliance tables).
+    pub profile_points: usize,
+    /// Points per mesh period in the mesh tables.
+    pub table_points: usize,
+}
+
+/// Operating point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Operating {
+    /// Torque on the pinion shaft, N·m (the wheel carries it × z₂/z₁).
+    pub load_torque: f64,
+    /// Pinion speed, rad/s.
+    pub pinion_speed: f64,
+    /// Wear level N_s: mesh cycles of each pinion tooth, dimensionless.
+    pub wear_cycles: f64,
+}
+
+/// Validated parameters, all SI.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Params {
+    pub gear: GearPairParams,
+    pub material: Material,
+    pub wear: WearParams,
+    pub friction: FrictionParams,
+    pub mesh: MeshDiscretisation,
+    pub operating: Operating,
+}
+
+/// rpm → rad/s.
+pub fn rpm_to_rad_per_s(rpm: f64) -> f64 {
+    rpm * 2.0 * PI / 60.0
+}
+
+/// rad/s → rpm.
+pub fn rad_per_s_to_rpm(w: f64) -> f64 {
+    w * 60.0 / (2.0 * PI)
+}
+
+struct Check<'a> {
+    sources: &'a BTreeMap<String, String>,
+}
+
+impl Check<'_> {
+    fn source(&self, key: &str) -> String {
+        self.sources
+            .get(key)
+            .cloned()
+            .unwrap_or_else(|| DEFAULT_PARAMS_NAME.to_string())
+    }
+
+    fn err(&self, key: &str, value: impl ToString, reason: impl Into<String>) -> ConfigError {
+        ConfigError::OutOfRange {
+            source_name: self.source(key),
+            key: key.to_string(),
+            value: value.to_string(),
+            reason: reason.into(),
+        }
+    }
+
+    /// A finite value in [lo, hi] (inclusive or exclusive at either end).
+    fn range(
+        &self,
+        key: &str,
+        v: f64,
+        lo: f64,
+        lo_incl: bool,
+        hi: f64,
+        hi_incl: bool,
+    ) -> Result<f64, ConfigError> {
+        if !v.is_finite() {
+            return Err(self.err(key, v, "must be a finite number"));
+        }
+        let lo_ok = if lo_incl { v >= lo } else { v > lo };
+        let hi_ok = if hi_incl { v <= hi } else { v < hi };
+        if lo_ok && hi_ok {
+            Ok(v)
+        } else {
+            let l = if lo_incl { '[' } else { '(' };
+            let h = if hi_incl { ']' } else { ')' };
+            Err(self.err(key, v, format!("must be in {l}{lo}, {hi}{h}")))
+        }
+    }
+
+    fn positive(&self, key: &str, v: f64) -> Result<f64, ConfigError> {
+        self.range(key, v, 0.0, false, f64::INFINITY, false)
+    }
+
+    fn count(&self, key: &str, v: u32, lo: u32, hi: u32) -> Result<u32, ConfigError> {
+        if (lo..=hi).contains(&v) {
+            Ok(v)
+        } else {
+            Err(self.err(key, v, format!("must be an integer in [{lo}, {hi}]")))
+        }
+    }
+}
+
+impl RawParams {
+    /// Checks every value and converts to SI. `sources` maps a key to the name of the source
+    /// that set it (for messages); keys missing there are reported as the defaults file.
+    pub fn validate_with_sources(
+        &self,
+        sources: &BTreeMap<String, String>,
+    ) -> Result<Params, ConfigError> {
+        let c = Check { sources };
+        let deg = PI / 180.0;
+        let gear = GearPairParams {
+            z1: c.count("pinion_teeth", self.pinion_teeth, 8, 400)?,
+            z2: c.count("wheel_teeth", self.wheel_teeth, 8, 1000)?,
+            normal_module: c.range(
+                "normal_module_mm",
+                self.normal_module_mm,
+                0.1,
+                true,
+                50.0,
+                true,
+            )? * 1e-3,
+            normal_pressure_angle: c.range(
+                "normal_pressure_angle_deg",
+                self.normal_pressure_angle_deg,
+                10.0,
+                true,
+                35.0,
+                true,
+            )? * deg,
+            helix_angle: c.range(
+                "helix_angle_deg",
+                self.helix_angle_deg,
+                0.0,
+                false,
+                45.0,
+                true,
+            )? * deg,
+            face_width: c.range("face_width_mm", self.face_width_mm, 0.5, true, 1000.0, true)?
+                * 1e-3,
+            addendum_coefficient: c.range(
+                "addendum_coefficient",
+                self.addendum_coefficient,
+                0.5,
+                true,
+                1.5,
+                true,
+            )?,
+            dedendum_coefficient: c.range(
+                "dedendum_coefficient",
+                self.dedendum_coefficient,
+                0.8,
+                true,
+                1.6,
+                true,
+            )?,
+            bore_radius_1: c.positive("pinion_bore_radius_mm", self.pinion_bore_radius_mm)? * 1e-3,
+            bore_radius_2: c.positive("wheel_bore_radius_mm", self.wheel_bore_radius_mm)? * 1e-3,
+        };
+        if self.dedendum_coefficient <= self.addendum_coefficient {
+            return Err(ConfigError::Geometry {
+                source_name: c.source("dedendum_coefficient"),
+                keys: "addendum_coefficient, dedendum_coefficient".into(),
+                reason: format!(
+                    "dedendum coefficient {} must exceed the addendum coefficient {} (no bottom clearance)",
+                    self.dedendum_coefficient, self.addendum_coefficient
+                ),
+            });
+        }
+        let material = Material {
+            youngs_modulus: c.range(
+                "youngs_modulus_gpa",
+                self.youngs_modulus_gpa,
+                1.0,
+                true,
+                1000.0,
+                true,
+            )? * 1e9,
+            poisson_ratio: c.range("poisson_ratio", self.poisson_ratio, 0.0, true, 0.5, false)?,
+            density: c.range(
+                "density_kg_per_m3",
+                self.density_kg_per_m3,
+                100.0,
+                true,
+                30000.0,
+                true,
+            )?,
+        };
+        let wear = WearParams {
+            coefficient: c.range(
+                "wear_coefficient_m2_per_n",
+                self.wear_coefficient_m2_per_n,
+                0.0,
+                true,
+                1e-12,
+                true,
+            )?,
+            steps: c.count("wear_steps", self.wear_steps, 1, 1000)?,
+        };
+        let friction = FrictionParams {
+            roughness: c.range(
+                "surface_roughness_um",
+                self.surface_roughness_um,
+                0.0,
+                true,
+                1.13,
+                false,
+            )? * 1e-6,
+            viscosity: c.positive("lubricant_viscosity_pa_s", self.lubricant_viscosity_pa_s)?,
+            min_sliding_speed: c.positive(
+                "friction_min_sliding_speed_m_per_s",
+                self.friction_min_sliding_speed_m_per_s,
+            )?,
+            mu_max: c.range(
+                "friction_mu_max",
+                self.friction_mu_max,
+                0.0,
+                true,
+                1.0,
+                true,
+            )?,
+        };
+        let mesh = MeshDiscretisation {
+            slices: c.count("mesh_slices", self.mesh_slices, 1, 2000)? as usize,
+            profile_points: c.count("profile_points", self.profile_points, 8, 20000)? as usize,
+            table_points: c.count("mesh_table_points", self.mesh_table_points, 16, 65536)? as usize,
+        };
+        let operating = Operating {
+            load_torque: c.range("load_torque_nm", self.load_torque_nm, 0.0, false, 1e6, true)?,
+            pinion_speed: rpm_to_rad_per_s(c.range(
+                "speed_rpm",
+                self.speed_rpm,
+                1.0,
+                true,
+                1e5,
+                true,
+            )?),
+            wear_cycles: c.range("wear_cycles", self.wear_cycles, 0.0, true, 1e13, true)?,
+        };
+        let params = Params {
+            gear,
+            material,
+            wear,
+            friction,
+            mesh,
+            operating,
+        };
+        crate::gear::geometry::GearGeometry::new(&params.gear).map_err(|e| {
+            ConfigError::Geometry {
+                source_name: c.source(e.keys.split(',').next().unwrap_or("").trim()),
+                keys: e.keys.to_string(),
+                reason: e.reason,
+            }
+        })?;
+        Ok(params)
+    }
+
+    /// [`Self::validate_with_sources`] with every value attributed to the defaults file.
+    pub fn validate(&self) -> Result<Params, ConfigError> {
+        self.validate_with_sources(&BTreeMap::new())
+    }
+}
+
+/// A parameter set being assembled from layers: defaults, files, overrides.
+#[derive(Debug, Clone)]
+pub struct ParamLayers {
+    values: Map<String, Value>,
+    sources: BTreeMap<String, String>,
+}
+
+/// One-line message of a serde-saphyr error, with the key of the offending line when the
+/// error has a line number.
+fn yaml_error(source_name: &str, text: &str, err: &serde_saphyr::Error) -> ConfigError {
+    let full = err.to_string();
+    let first = full.lines().next().unwrap_or("").trim();
+    let first = first.strip_prefix("error: ").unwrap_or(first).to_string();
+    let key = first
+        .strip_prefix("line ")
+        .and_then(|rest| rest.split_whitespace().next())
+        .and_then(|n| n.parse::<usize>().ok())
+        .and_then(|n| text.lines().nth(n.wrapping_sub(1)))
+        .and_then(|line| line.split_once(':'))
+        .map(|(k, _)| k.trim().trim_start_matches("- ").to_string())
+        .filter(|k| !k.is_empty() && !k.starts_with('#'));
+    ConfigError::Syntax {
+        source_name: source_name.to_string(),
+        message: match key {
+            Some(k) => format!("{first} (key `{k}`)"),
+            None => first,
+        },
+    }
+}
+
+/// The `ros__parameters` map of a parameter-file document. Accepts the node name, `/**`, or
+/// a single node key of any name (ROS 2 tools write `/gearbox_sim` too).
+fn ros_parameters(source_name: &str, doc: Value) -> Result<Map<String, Value>, ConfigError> {
+    let shape = |message: String| ConfigError::Shape {
+        source_name: source_name.to_string(),
+        message,
+    };
+    let Value::Object(top) = doc else {
+        return Err(shape(format!(
+            "expected a map `{NODE_NAME}: {{ros__parameters: {{...}}}}` at the top level"
+        )));
+    };
+    let node = top
+        .iter()
+        .find(|(k, _)| {
+            let k = k.trim_start_matches('/');
+            k == NODE_NAME || k == "**"
+        })
+        .or_else(|| {
+            if top.len() == 1 {
+                top.iter().next()
+            } else {
+                None
+            }
+        })
+        .ok_or_else(|| {
+            shape(format!(
+                "no `{NODE_NAME}:` (or `/**:`) node at the top level"
+            ))
+        })?;
+    let Value::Object(inner) = node.1 else {
+        return Err(shape(format!(
+            "`{}` must hold a map with `ros__parameters`",
+            node.0
+        )));
+    };
+    match inner.get("ros__parameters") {
+        Some(Value::Object(p)) => Ok(p.clone()),
+        Some(_) => Err(shape(
+            "`ros__parameters` must be a map of name: value".into(),
+        )),
+        None => Err(shape(format!("`{}` has no `ros__parameters` map", node.0))),
+    }
+}
+
+fn value_text(v: &Value) -> String {
+    match v {
+        Value::String(s) => format!("\"{s}\""),
+        other => other.to_string(),
+    }
+}
+
+impl ParamLayers {
+    /// The built-in defaults.
+    pub fn defaults() -> Self {
+        let doc: Value = serde_saphyr::from_str(DEFAULT_PARAMS_YAML)
+            .expect("the compiled-in params/default.yaml parses (checked by tests)");
+        let values = ros_parameters(DEFAULT_PARAMS_NAME, doc)
+            .expect("the compiled-in params/default.yaml has the ROS 2 form (checked by tests)");
+        let sources = values
+            .keys()
+            .map(|k| (k.clone(), DEFAULT_PARAMS_NAME.to_string()))
+            .collect();
+        Self { values, sources }
+    }
+
+    /// Layers a params-file text (ROS 2 form) over the current values.
+    pub fn apply_file(&mut self, source_name: &str, text: &str) -> Result<(), ConfigError> {
+        let doc: Value =
+            serde_saphyr::from_str(text).map_err(|e| yaml_error(source_name, text, &e))?;
+        let map = ros_parameters(source_name, doc)?;
+        for (k, v) in map {
+            self.set_value(source_name, &k, v)?;
+        }
+        Ok(())
+    }
+
+    /// Applies one `name=value` override; the value is read as a YAML scalar.
+    pub fn apply_override(&mut self, argument: &str) -> Result<(), ConfigError> {
+        let (name, text) = argument
+            .split_once('=')
+            .ok_or_else(|| ConfigError::BadOverride {
+                argument: argument.to_string(),
+            })?;
+        let name = name.trim();
+        let source = format!("--set {name}");
+        let value: Value = serde_saphyr::from_str(text.trim()).map_err(|e| {
+            let m = e.to_string();
+            ConfigError::OutOfRange {
+                source_name: source.clone(),
+                key: name.to_string(),
+                value: text.to_string(),
+                reason: m
+                    .lines()
+                    .next()
+                    .unwrap_or("")
+                    .trim_start_matches("error: ")
+                    .to_string(),
+            }
+        })?;
+        self.set_value(&source, name, value)
+    }
+
+    /// Sets one parameter from an already-typed value (ROS parameter updates use this).
+    pub fn set_value(
+        &mut self,
+        source_name: &str,
+        key: &str,
+        value: Value,
+    ) -> Result<(), ConfigError> {
+        if !self.values.contains_key(key) {
+            let hint = closest_key(key, self.values.keys().map(String::as_str))
+                .map(|k| format!(" (did you mean `{k}`?)"))
+                .unwrap_or_default();
+            return Err(ConfigError::UnknownKey {
+                source_name: source_name.to_string(),
+                key: key.to_string(),
+                hint,
+            });
+        }
+        self.values.insert(key.to_string(), value);
+        self.sources
+            .insert(key.to_string(), source_name.to_string());
+        Ok(())
+    }
+
+    /// The current raw value of a key.
+    pub fn get(&self, key: &str) -> Option<&Value> {
+        self.values.get(key)
+    }
+
+    /// All keys, sorted.
+    pub fn keys(&self) -> impl Iterator<Item = &str> {
+        self.values.keys().map(String::as_str)
+    }
+
+    /// Typed raw parameters (types checked, ranges not yet).
+    pub fn raw(&self) -> Result<RawParams, ConfigError> {
+        let value = Value::Object(self.values.clone());
+        serde_path_to_error::deserialize::<_, RawParams>(value).map_err(|e| {
+            let key = e.path().to_string();
+            let value = self.values.get(&key).map(value_text).unwrap_or_default();
+            ConfigError::WrongType {
+                source_name: self
+                    .sources
+                    .get(&key)
+                    .cloned()
+                    .unwrap_or_else(|| DEFAULT_PARAMS_NAME.to_string()),
+                key,
+                value,
+                reason: e.into_inner().to_string(),
+            }
+        })
+    }
+
+    /// Types, ranges and geometry checked; SI.
+    pub fn validate(&self) -> Result<Params, ConfigError> {
+        self.raw()?.validate_with_sources(&self.sources)
+    }
+}
+
+/// The known key nearest to an unknown one (edit distance ≤ 3), for "did you mean".
+fn closest_key<'a>(key: &str, known: impl Iterator<Item = &'a str>) -> Option<&'a str> {
+    fn dist(a: &str, b: &str) -> usize {
+        let b: Vec<char> = b.chars().collect();
+        let mut prev: Vec<usize> = (0..=b.len()).collect();
+        for (i, ca) in a.chars().enumerate() {
+            let mut cur = vec![i + 1];
+            for (j, cb) in b.iter().enumerate() {
+                let sub = prev[j] + usize::from(ca != *cb);
+                cur.push(sub.min(prev[j + 1] + 1).min(cur[j] + 1));
+            }
+            prev = cur;
+        }
+        prev[b.len()]
+    }
+    known
+        .map(|k| (dist(key, k), k))
+        .filter(|(d, _)| *d <= 3)
+        .min_by_key(|(d, _)| *d)
+        .map(|(_, k)| k)
+}
+
+/// Loads the defaults, an optional params file `(name, text)`, and overrides; validates.
+pub fn load(file: Option<(&str, &str)>, overrides: &[String]) -> Result<Params, ConfigError> {
+    let mut layers = ParamLayers::defaults();
+    if let Some((name, text)) = file {
+        layers.apply_file(name, text)?;
+    }
+    for o in overrides {
+        layers.apply_override(o)?;
+    }
+    layers.validate()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_validate() {
+        let p = load(None, &[]).unwrap();
+        assert_eq!(p.gear.z1, 24);
+        assert!((p.gear.normal_module - 2e-3).abs() < 1e-15);
+        assert!((p.operating.pinion_speed - 5818.0 * 2.0 * PI / 60.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn override_and_integer_for_double() {
+        let p = load(None, &["speed_rpm=1500".into(), "wear_cycles=1e8".into()]).unwrap();
+        assert!((p.operating.pinion_speed - 1500.0 * 2.0 * PI / 60.0).abs() < 1e-9);
+        assert_eq!(p.operating.wear_cycles, 1e8);
+    }
+
+    #[test]
+    fn errors_name_source_key_value() {
+        let e = load(None, &["face_width_mm=-3".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("face_width_mm") && e.contains("-3") && e.contains("--set"),
+            "{e}"
+        );
+        let e = load(None, &["face_widht_mm=3".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("unknown parameter `face_widht_mm`") && e.contains("face_width_mm"),
+            "{e}"
+        );
+        let e = load(None, &["pinion_teeth=24.5".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("pinion_teeth") && e.contains("24.5") && e.contains("wrong type"),
+            "{e}"
+        );
+        let e = load(None, &["speed_rpm=fast".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("speed_rpm") && e.contains("fast"), "{e}");
+        let e = load(None, &["speed_rpm=.nan".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("speed_rpm") && e.contains("non-finite"), "{e}");
+        let e = load(None, &["speed_rpm".into()]).unwrap_err().to_string();
+        assert!(e.contains("name=value"), "{e}");
+    }
+
+    #[test]
+    fn file_errors_name_the_file() {
+        let text = "gearbox_sim:\n  ros__parameters:\n    helix_angle_deg: .inf\n";
+        let e = load(Some(("my.yaml", text)), &[]).unwrap_err().to_string();
+        assert!(
+            e.starts_with("my.yaml") && e.contains("helix_angle_deg"),
+            "{e}"
+        );
+        let text = "gearbox_sim:\n  ros__parameters:\n    helix_angle_deg: [1, 2\n";
+        let e = load(Some(("my.yaml", text)), &[]).unwrap_err().to_string();
+        assert!(e.starts_with("my.yaml: YAML syntax error"), "{e}");
+        let text = "other_node:\n  x: 1\nthird: 2\n";
+        let e = load(Some(("my.yaml", text)), &[]).unwrap_err().to_string();
+        assert!(e.contains("no `gearbox_sim:`"), "{e}");
+        let text = "/**:\n  ros__parameters:\n    face_width_mm: 30\n";
+        let p = load(Some(("my.yaml", text)), &[]).unwrap();
+        assert!((p.gear.face_width - 0.030).abs() < 1e-15);
+    }
+
+    #[test]
+    fn impossible_geometry_is_refused() {
+        // 10 teeth at 20° cut with a standard rack undercut (z_min = 17 for a spur gear;
+        // ~15.3 for the 15° helix).
+        let e = load(None, &["pinion_teeth=10".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("impossible geometry") && e.contains("undercut"),
+            "{e}"
+        );
+        let e = load(None, &["dedendum_coefficient=1.0".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("impossible geometry"), "{e}");
+    }
+}

@@ -1,0 +1,55 @@
+//! Error types of the library. Each variant names what is wrong with named fields; the CLI
+//! prints them as one line and exits with status 2 (bad input) or 1 (failure while running).
+
+use thiserror::Error;
+
+/// A parameter set that cannot be used. `source` is the file (or `--set`, or a ROS parameter
+/// request) that provided the offending value.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ConfigError {
+    /// The YAML text could not be parsed.
+    #[error("{source_name}: YAML syntax error: {message}")]
+    Syntax {
+        source_name: String,
+        message: String,
+    },
+    /// The document does not have the ROS 2 parameter-file shape `node: ros__parameters: {…}`.
+    #[error("{source_name}: {message}")]
+    Shape {
+        source_name: String,
+        message: String,
+    },
+    /// A key that no parameter has.
+    #[error("{source_name}: unknown parameter `{key}`{hint}")]
+    UnknownKey {
+        source_name: String,
+        key: String,
+        hint: String,
+    },
+    /// A value of the wrong type (a string for a number, a float for an integer, …).
+    #[error("{source_name}: parameter `{key}` = {value}: wrong type: {reason}")]
+    WrongType {
+        source_name: String,
+        key: String,
+        value: String,
+        reason: String,
+    },
+    /// A value of the right type outside its range, or not finite.
+    #[error("{source_name}: parameter `{key}` = {value}: {reason}")]
+    OutOfRange {
+        source_name: String,
+        key: String,
+        value: String,
+        reason: String,
+    },
+    /// A `--set` argument without `=`.
+    #[error("--set `{argument}`: expected name=value")]
+    BadOverride { argument: String },
+    /// A combination of values that describes a gear pair that cannot exist or cannot mesh.
+    #[error("{source_name}: impossible geometry ({keys}): {reason}")]
+    Geometry {
+        source_name: String,
+        keys: String,
+        reason: String,
+    },
+}

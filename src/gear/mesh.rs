@@ -1,0 +1,600 @@
+//! The sliced helical mesh: load sharing, wear evolution, wear transmission error, friction,
+//! and the mesh tables the dynamics samples.
+//!
+//! # Model
+//! The face width b is cut into S slices of width Δb; slice j (axial position z_j from the
+//! front face, centre of the slice) is a spur gear pair whose contact lags by the helix: at
+//! engagement coordinate ψ (mesh periods since the tooth pair entered) its contact point is at
+//! path position u_j = ψ p_bt − z_j tan β_b, in contact while 0 ≤ u_j ≤ L (L = ε_α p_bt).
+//! Each slice pair's stiffness k_j(u) is the potential-energy series of
+//! [`super::stiffness`] with both teeth's worn thickness; a tooth pair's stiffness is
+//! K(ψ) = Σ_j k_j(u_j(ψ)), the mesh stiffness k_m(φ) = Σ_i K(φ + i) over the pairs in contact
+//! at mesh phase φ ∈ [0, 1), and LSF_i = K(φ + i) / k_m(φ).
+//!
+//! **Direction.** k_m is the stiffness along the *normal* line of action: it relates the normal
+//! mesh force F_n to the deflection x_n along the normal line of action, which is the coordinate
+//! the dynamics uses (SPEC §5). Each slice's tooth bodies and fillet foundations are computed
+//! as a spur tooth in the transverse plane (k_t, width Δb) and projected: a normal force F_n has
+//! the transverse component F_n cos β_b, which deflects the slice by δ_t = F_n cos β_b / k_t
+//! along the transverse line of action, i.e. δ_n = δ_t cos β_b along the normal one, so
+//! 1/k_n = cos² β_b / k_t. The Hertzian term acts along the normal over the slice's true
+//! contact-line length Δb / cos β_b.
+//!
+//! **Load.** The normal force F_n = T / (r_b1 cos β_b) from the pinion torque T; pair i carries
+//! LSF_i F_n, spread uniformly over its contact-line length (its slices in contact × Δb / cos β_b).
+//!
+//! **Wear.** Per slice and profile point, for both gears, by [`super::wear`]; N_s is split into
+//! `wear_steps` equal steps, and the LSF is recomputed from the worn stiffness at each step, so
+//! the load follows the wear. The increments are non-negative: wear never decreases.
+//!
+//! **Wear transmission error** (how we read SPEC §2): the separation a worn pair adds along the
+//! line of action is the sum of the two flanks' wear at the contact; along the pair's contact
+//! line the point with the least wear touches first, so a pair contributes e_Lb = min over its
+//! slices in contact of (h_w1 + h_w2), and e_wear(φ) = Σ_i e_Lb,i over the pairs in contact.
+//! The study fits it with a fifth-order Fourier series; the tables use that fit.
+
+use std::f64::consts::PI;
+
+use super::friction::FrictionLaw;
+use super::geometry::GearGeometry;
+use super::stiffness::{hertz_stiffness, tooth_compliances, LoadPoint};
+use super::wear::{archard_depth_per_cycle, slip_ratios};
+use crate::config::{MeshDiscretisation, Params};
+
+/// Order of the Fourier fit of the wear transmission error (the study's choice).
+pub const WEAR_TE_FOURIER_ORDER: usize = 5;
+
+/// Wear depths of both gears, per slice and profile point, for a wear level.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WearState {
+    /// N_s: mesh cycles of each pinion tooth.
+    pub cycles: f64,
+    /// Pinion wear depth, m, indexed `[slice * P + k]` at path position u_k.
+    pub pinion: Vec<f64>,
+    /// Wheel wear depth, m, same indexing (the wheel flank point that meets u_k).
+    pub wheel: Vec<f64>,
+}
+
+/// The mesh model of one gear pair (immutable; wear states and tables are values).
+#[derive(Debug, Clone)]
+pub struct MeshModel {
+    pub geo: GearGeometry,
+    params: Params,
+    law: FrictionLaw,
+    disc: MeshDiscretisation,
+    /// Slice width Δb, m.
+    pub slice_width: f64,
+    /// Axial slice centres z_j from the front face, m.
+    pub slice_z: Vec<f64>,
+    /// Path positions u_k of the profile grid, m.
+    pub u: Vec<f64>,
+    /// Number of tooth pairs that can be in contact at once, ⌈ε_α + ε_β⌉.
+    pub pairs: usize,
+}
+
+/// Stiffness of every slice pair at every profile point for one wear state (N/m).
+#[derive(Debug, Clone)]
+pub struct SliceStiffness {
+    /// `[slice * P + k]`.
+    pub k: Vec<f64>,
+}
+
+/// One period of the mesh, sampled at `phase = n / N`.
+#[derive(Debug, Clone)]
+pub struct MeshCurves {
+    /// Mesh phase φ of each row, mesh periods in [0, 1).
+    pub phase: Vec<f64>,
+    /// k_m(φ), N/m.
+    pub k_m: Vec<f64>,
+    /// K(φ + i) per pair, N/m, `[n * pairs + i]`.
+    pub k_pair: Vec<f64>,
+    /// Wear transmission error e_wear(φ) (raw, before the Fourier fit), m.
+    pub e_wear: Vec<f64>,
+}
+
+/// Friction of one side (approach or recess) of one tooth pair at one phase.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct FrictionPart {
+    /// Share of the total normal load carried by this part (LSF × share of the contact line).
+    load: f64,
+    /// Mean unclamped µ* at the reference speed.
+    mu_ref: f64,
+    /// Sign of v_s = V₁ − V₂ (+1 recess, −1 approach).
+    sign: f64,
+    /// Mean roll distance on the pinion, m (friction arm about the pinion axis).
+    rho1: f64,
+    /// Mean roll distance on the wheel, m.
+    rho2: f64,
+    /// Mean axial position from the face centre, m (arm of the tilting moment).
+    z: f64,
+}
+
+/// Columns of a mesh-table row (see [`MeshSample`] for their meaning and units).
+const COLS: usize = 7;
+
+/// What the dynamics reads at one mesh phase.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct MeshSample {
+    /// Mesh stiffness k_m, N/m (along the line of action).
+    pub k_m: f64,
+    /// Wear transmission error e_wear (Fourier fit), m.
+    pub e_wear: f64,
+    /// Friction force per unit mesh force, Σ LSF·share·µ·sgn(v_s), dimensionless. The friction
+    /// on the pinion is −this × F_m along the sliding direction t (perpendicular to the line of
+    /// action in the transverse plane, in the direction the contact point moves along the pinion
+    /// flank from root to tip), and +this × F_m on the wheel.
+    pub friction_force: f64,
+    /// Friction moment arm sum about the pinion axis, Σ (…)·ρ₁, m: moment on the pinion per
+    /// unit mesh force is −this (about +z, the pinion's driving sense).
+    pub friction_arm1: f64,
+    /// Friction moment arm sum about the wheel axis, Σ (…)·ρ₂, m.
+    pub friction_arm2: f64,
+    /// Friction tilting arm sum, Σ (…)·z, m (z from the face centre).
+    pub friction_tilt_arm: f64,
+    /// Load-weighted mean friction coefficient, dimensionless (ground truth).
+    pub mu_mean: f64,
+}
+
+/// Mesh tables for one wear level: everything the dynamics samples in its hot loop, over one
+/// mesh period at N points, linearly interpolated.
+#[derive(Debug, Clone)]
+pub struct MeshTables {
+    /// N + 1 rows (the last repeats the first) of COLS values.
+    rows: Vec<f64>,
+    n: usize,
+    pairs: usize,
+    lsf: Vec<f64>,
+    parts: Vec<FrictionPart>,
+    law: FrictionLaw,
+    /// Pinion speed the friction columns currently refer to, rad/s.
+    speed: f64,
+    reference_speed: f64,
+    /// Fourier coefficients of e_wear: [a0, a1, b1, …, a5, b5], m.
+    pub wear_te_fourier: [f64; 2 * WEAR_TE_FOURIER_ORDER + 1],
+    /// Raw wear TE at the table points (m), before the fit.
+    pub wear_te_raw: Vec<f64>,
+    /// Wear level these tables are for.
+    pub wear_cycles: f64,
+}
+
+fn interp(xs_step: f64, ys: &[f64], x: f64) -> f64 {
+    // Uniform grid ys[k] at k*xs_step; x inside [0, (len-1) step].
+    let t = x / xs_step;
+    let k = (t.floor() as usize).min(ys.len() - 2);
+    let f = t - k as f64;
+    ys[k] + (ys[k + 1] - ys[k]) * f
+}
+
+impl MeshModel {
+    /// Builds the model for validated parameters.
+    pub fn new(params: &Params) -> Self {
+        let geo =
+            GearGeometry::new(&params.gear).expect("validated parameters have a valid geometry");
+        let disc = params.mesh;
+        let s = disc.slices;
+        let slice_width = geo.face_width / s as f64;
+        let slice_z = (0..s).map(|j| (j as f64 + 0.5) * slice_width).collect();
+        let p = disc.profile_points;
+        let u = (0..p)
+            .map(|k| geo.path_length * k as f64 / (p - 1) as f64)
+            .collect();
+        let pairs = geo.eps_total().ceil() as usize;
+        Self {
+            law: FrictionLaw::new(&params.friction),
+            geo,
+            params: params.clone(),
+            disc,
+            slice_width,
+            slice_z,
+            u,
+            pairs,
+        }
+    }
+
+    /// The parameters the model was built with.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    fn du(&self) -> f64 {
+        self.geo.path_length / (self.disc.profile_points - 1) as f64
+    }
+
+    /// Path shift of slice j, z_j tan β_b (m).
+    fn shift(&self, j: usize) -> f64 {
+        self.slice_z[j] * self.geo.base_helix_angle.tan()
+    }
+
+    /// Normal load from the pinion torque, F_n = T / (r_b1 cos β_b), N.
+    pub fn normal_load(&self) -> f64 {
+        self.params.operating.load_torque
+            / (self.geo.pinion.r_base * self.geo.base_helix_angle.cos())
+    }
+
+    /// A healthy wear state.
+    pub fn healthy(&self) -> WearState {
+        let n = self.disc.slices * self.disc.profile_points;
+        WearState {
+            cycles: 0.0,
+            pinion: vec![0.0; n],
+            wheel: vec![0.0; n],
+        }
+    }
+
+    /// Slice-pair stiffness at every profile point for a wear state.
+    pub fn slice_stiffness(&self, wear: &WearState) -> SliceStiffness {
+        let (s, p) = (self.disc.slices, self.disc.profile_points);
+        let mat = &self.params.material;
+        let w = self.slice_width;
+        let cb2 = self.geo.base_helix_angle.cos().powi(2);
+        // Normal-direction slice stiffness: Hertz over the slice's contact-line length
+        // Δb / cos β_b; tooth bodies and foundations computed in the transverse plane (width Δb)
+        // and projected onto the normal line of action, 1/k_n = cos² β_b / k_t.
+        let kh_inv = 1.0 / hertz_stiffness(mat, w / cb2.sqrt());
+        let mut k = vec![0.0; s * p];
+        let (mut scratch, mut c1, mut c2) = (Vec::new(), Vec::new(), Vec::new());
+        let mut pts1 = Vec::with_capacity(p);
+        let mut pts2 = Vec::with_capacity(p);
+        for j in 0..s {
+            pts1.clear();
+            pts2.clear();
+            for kk in 0..p {
+                let (rho1, _) = self.geo.roll_distances(self.u[kk]);
+                pts1.push(LoadPoint {
+                    rho: rho1,
+                    wear: wear.pinion[j * p + kk],
+                });
+            }
+            // Wheel: ρ₂ falls as u rises; feed it ascending.
+            for kk in (0..p).rev() {
+                let (_, rho2) = self.geo.roll_distances(self.u[kk]);
+                pts2.push(LoadPoint {
+                    rho: rho2,
+                    wear: wear.wheel[j * p + kk],
+                });
+            }
+            tooth_compliances(&self.geo.pinion, mat, w, &pts1, &mut scratch, &mut c1);
+            tooth_compliances(&self.geo.wheel, mat, w, &pts2, &mut scratch, &mut c2);
+            for kk in 0..p {
+                k[j * p + kk] = 1.0 / (kh_inv + cb2 * (c1[kk] + c2[p - 1 - kk]));
+            }
+        }
+        SliceStiffness { k }
+    }
+
+    /// Slice j's path position at engagement coordinate ψ (mesh periods), if in contact.
+    fn slice_u(&self, j: usize, psi: f64) -> Option<f64> {
+        let u = psi * self.geo.base_pitch - self.shift(j);
+        (0.0..=self.geo.path_length).contains(&u).then_some(u)
+    }
+
+    /// Tooth-pair stiffness K(ψ) (N/m) and its number of slices in contact.
+    pub fn pair_stiffness(&self, ks: &SliceStiffness, psi: f64) -> (f64, usize) {
+        let p = self.disc.profile_points;
+        let du = self.du();
+        let mut sum = 0.0;
+        let mut count = 0;
+        for j in 0..self.disc.slices {
+            if let Some(u) = self.slice_u(j, psi) {
+                sum += interp(du, &ks.k[j * p..(j + 1) * p], u);
+                count += 1;
+            }
+        }
+        (sum, count)
+    }
+
+    /// Mesh stiffness k_m(φ) = Σ_i K(φ + i), N/m.
+    pub fn mesh_stiffness(&self, ks: &SliceStiffness, phase: f64) -> f64 {
+        let phase = phase.rem_euclid(1.0);
+        (0..self.pairs)
+            .map(|i| self.pair_stiffness(ks, phase + i as f64).0)
+            .sum()
+    }
+
+    /// Load per unit contact length on the pair at engagement ψ, N/m (zero out of contact).
+    fn pair_line_load(&self, ks: &SliceStiffness, psi: f64) -> f64 {
+        let (k, count) = self.pair_stiffness(ks, psi);
+        if count == 0 || k <= 0.0 {
+            return 0.0;
+        }
+        let lsf = k / self.mesh_stiffness(ks, psi);
+        let length = count as f64 * self.slice_width / self.geo.base_helix_angle.cos();
+        lsf * self.normal_load() / length
+    }
+
+    /// Wear state after N_s = `cycles`, from healthy, in `wear_steps` load-redistribution steps.
+    pub fn wear_after(&self, cycles: f64) -> WearState {
+        let mut state = self.healthy();
+        let steps = if cycles > 0.0 {
+            self.params.wear.steps
+        } else {
+            0
+        };
+        for _ in 0..steps {
+            self.advance_wear(&mut state, cycles / steps as f64);
+        }
+        state
+    }
+
+    /// Adds `cycles` mesh cycles of wear at the current load distribution.
+    pub fn advance_wear(&self, state: &mut WearState, cycles: f64) {
+        let ks = self.slice_stiffness(state);
+        let (s, p) = (self.disc.slices, self.disc.profile_points);
+        let mat = &self.params.material;
+        let k_s = self.params.wear.coefficient;
+        let ratio = self.geo.speed_ratio();
+        let cb = self.geo.base_helix_angle.cos();
+        for j in 0..s {
+            for kk in 0..p {
+                let psi = (self.u[kk] + self.shift(j)) / self.geo.base_pitch;
+                let q = self.pair_line_load(&ks, psi);
+                let (rho1, rho2) = self.geo.roll_distances(self.u[kk]);
+                let slip = slip_ratios(rho1, rho2, ratio);
+                let (d1, d2) = archard_depth_per_cycle(mat, k_s, q, rho1 / cb, rho2 / cb, slip);
+                state.pinion[j * p + kk] += cycles * d1;
+                state.wheel[j * p + kk] += cycles * ratio * d2;
+            }
+        }
+        state.cycles += cycles;
+    }
+
+    /// Summed wear depth of both flanks at slice j, path position u (m).
+    fn total_wear(&self, wear: &WearState, j: usize, u: f64) -> f64 {
+        let p = self.disc.profile_points;
+        let du = self.du();
+        interp(du, &wear.pinion[j * p..(j + 1) * p], u)
+            + interp(du, &wear.wheel[j * p..(j + 1) * p], u)
+    }
+
+    /// Wear transmission error e_wear(φ), m (raw, see the module doc).
+    pub fn wear_te(&self, wear: &WearState, phase: f64) -> f64 {
+        let phase = phase.rem_euclid(1.0);
+        (0..self.pairs)
+            .filter_map(|i| {
+                (0..self.disc.slices)
+                    .filter_map(|j| {
+                        self.slice_u(j, phase + i as f64)
+                            .map(|u| self.total_wear(wear, j, u))
+                    })
+                    .reduce(f64::min)
+            })
+            .sum()
+    }
+
+    /// One mesh period of k_m, K per pair and raw e_wear at `n` phases.
+    pub fn curves(&self, wear: &WearState, n: usize) -> MeshCurves {
+        let ks = self.slice_stiffness(wear);
+        let phase: Vec<f64> = (0..n).map(|k| k as f64 / n as f64).collect();
+        let mut k_pair = Vec::with_capacity(n * self.pairs);
+        let mut k_m = Vec::with_capacity(n);
+        for &ph in &phase {
+            let mut sum = 0.0;
+            for i in 0..self.pairs {
+                let (k, _) = self.pair_stiffness(&ks, ph + i as f64);
+                k_pair.push(k);
+                sum += k;
+            }
+            k_m.push(sum);
+        }
+        let e_wear = phase.iter().map(|&ph| self.wear_te(wear, ph)).collect();
+        MeshCurves {
+            phase,
+            k_m,
+            k_pair,
+            e_wear,
+        }
+    }
+
+    /// Mesh tables for a wear state at the parameters' speed.
+    pub fn tables(&self, wear: &WearState) -> MeshTables {
+        let n = self.disc.table_points;
+        let curves = self.curves(wear, n);
+        let fourier = fourier_fit(&curves.e_wear, WEAR_TE_FOURIER_ORDER);
+        let omega1 = self.params.operating.pinion_speed;
+        let omega2 = omega1 * self.geo.speed_ratio();
+        let f_n = self.normal_load();
+        let cb = self.geo.base_helix_angle.cos();
+        let half_b = 0.5 * self.geo.face_width;
+        let mut lsf = Vec::with_capacity(n * self.pairs);
+        let mut parts = Vec::with_capacity(n * self.pairs * 2);
+        for (row, &ph) in curves.phase.iter().enumerate() {
+            let km = curves.k_m[row];
+            for i in 0..self.pairs {
+                let psi = ph + i as f64;
+                let k_i = curves.k_pair[row * self.pairs + i];
+                let share = if km > 0.0 { k_i / km } else { 0.0 };
+                lsf.push(share);
+                let mut acc = [FrictionPart::default(); 2];
+                let mut counts = [0usize; 2];
+                let mut total = 0usize;
+                for j in 0..self.disc.slices {
+                    if self.slice_u(j, psi).is_some() {
+                        total += 1;
+                    }
+                }
+                let q = if total > 0 {
+                    share * f_n / (total as f64 * self.slice_width / cb)
+                } else {
+                    0.0
+                };
+                for j in 0..self.disc.slices {
+                    let Some(u) = self.slice_u(j, psi) else {
+                        continue;
+                    };
+                    let (rho1, rho2) = self.geo.roll_distances(u);
+                    let (v1, v2) = (omega1 * rho1, omega2 * rho2);
+                    let side = usize::from(v1 >= v2);
+                    let a = &mut acc[side];
+                    a.mu_ref += self.law.unclamped(q, v1 - v2, 0.5 * (v1 + v2));
+                    a.rho1 += rho1;
+                    a.rho2 += rho2;
+                    a.z += self.slice_z[j] - half_b;
+                    counts[side] += 1;
+                }
+                for side in 0..2 {
+                    let c = counts[side];
+                    let mut part = FrictionPart::default();
+                    if c > 0 && total > 0 {
+                        let cf = c as f64;
+                        part = FrictionPart {
+                            load: share * cf / total as f64,
+                            mu_ref: acc[side].mu_ref / cf,
+                            sign: if side == 1 { 1.0 } else { -1.0 },
+                            rho1: acc[side].rho1 / cf,
+                            rho2: acc[side].rho2 / cf,
+                            z: acc[side].z / cf,
+                        };
+                    }
+                    parts.push(part);
+                }
+            }
+        }
+        let mut t = MeshTables {
+            rows: vec![0.0; (n + 1) * COLS],
+            n,
+            pairs: self.pairs,
+            lsf,
+            parts,
+            law: self.law,
+            speed: f64::NAN,
+            reference_speed: omega1,
+            wear_te_fourier: fourier,
+            wear_te_raw: curves.e_wear.clone(),
+            wear_cycles: wear.cycles,
+        };
+        for row in 0..n {
+            t.rows[row * COLS] = curves.k_m[row];
+            t.rows[row * COLS + 1] = fourier_eval(&t.wear_te_fourier, curves.phase[row]);
+        }
+        t.set_speed(omega1);
+        t
+    }
+
+    /// Wear evolution and tables in one call.
+    pub fn tables_for_wear(&self, cycles: f64) -> MeshTables {
+        self.tables(&self.wear_after(cycles))
+    }
+}
+
+impl MeshTables {
+    /// Points per mesh period.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Whether the tables are empty (never, for built tables).
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// Tooth pairs tracked (LSF columns).
+    pub fn pairs(&self) -> usize {
+        self.pairs
+    }
+
+    /// Pinion speed (rad/s) the friction columns refer to.
+    pub fn speed(&self) -> f64 {
+        self.speed
+    }
+
+    /// Recomputes the friction columns for pinion speed `omega1` (rad/s): µ* shifts by
+    /// −3·scale·log₁₀(ω/ω_ref) (v_s v_e² ∝ ω³), then the clamp. O(N · pairs); call it when the
+    /// speed has changed enough to matter (the simulation does it at 0.5 %).
+    pub fn set_speed(&mut self, omega1: f64) {
+        self.speed = omega1;
+        let shift = self.law.speed_shift(omega1 / self.reference_speed);
+        let per_row = self.pairs * 2;
+        for row in 0..self.n {
+            let (mut ff, mut a1, mut a2, mut tilt, mut mu_mean) = (0.0, 0.0, 0.0, 0.0, 0.0);
+            for part in &self.parts[row * per_row..(row + 1) * per_row] {
+                if part.load == 0.0 {
+                    continue;
+                }
+                let mu = self.law.clamp(part.mu_ref + shift);
+                let f = part.load * mu * part.sign;
+                ff += f;
+                a1 += f * part.rho1;
+                a2 += f * part.rho2;
+                tilt += f * part.z;
+                mu_mean += part.load * mu;
+            }
+            let r = &mut self.rows[row * COLS + 2..row * COLS + COLS];
+            r.copy_from_slice(&[ff, a1, a2, tilt, mu_mean]);
+        }
+        let (head, tail) = self.rows.split_at_mut(self.n * COLS);
+        tail.copy_from_slice(&head[..COLS]);
+    }
+
+    /// Everything the dynamics needs at mesh phase `phase` (mesh periods; any real value,
+    /// wrapped into [0, 1)). Linear interpolation; no allocation.
+    #[inline]
+    pub fn sample(&self, phase: f64) -> MeshSample {
+        let x = phase.rem_euclid(1.0) * self.n as f64;
+        let k = (x as usize).min(self.n - 1);
+        let f = x - k as f64;
+        let a = &self.rows[k * COLS..k * COLS + COLS];
+        let b = &self.rows[(k + 1) * COLS..(k + 1) * COLS + COLS];
+        let l = |c: usize| a[c] + (b[c] - a[c]) * f;
+        MeshSample {
+            k_m: l(0),
+            e_wear: l(1),
+            friction_force: l(2),
+            friction_arm1: l(3),
+            friction_arm2: l(4),
+            friction_tilt_arm: l(5),
+            mu_mean: l(6),
+        }
+    }
+
+    /// Load-sharing factors of the pairs at the table point nearest `phase` (ground truth and
+    /// plots; not for the hot loop).
+    pub fn lsf(&self, phase: f64) -> &[f64] {
+        let k = ((phase.rem_euclid(1.0) * self.n as f64).round() as usize) % self.n;
+        &self.lsf[k * self.pairs..(k + 1) * self.pairs]
+    }
+
+    /// k_m at every table point, N/m.
+    pub fn k_m(&self) -> impl Iterator<Item = f64> + '_ {
+        (0..self.n).map(|k| self.rows[k * COLS])
+    }
+
+    /// Mean, min, max of k_m over the period, N/m.
+    pub fn k_m_stats(&self) -> (f64, f64, f64) {
+        let (mut s, mut lo, mut hi) = (0.0, f64::INFINITY, f64::NEG_INFINITY);
+        for k in self.k_m() {
+            s += k;
+            lo = lo.min(k);
+            hi = hi.max(k);
+        }
+        (s / self.n as f64, lo, hi)
+    }
+}
+
+/// Least-squares Fourier fit of order `order` to uniformly sampled periodic data (on a
+/// uniform grid this is the truncated DFT): [a0, a1, b1, …], y ≈ a0 + Σ a_k cos 2πkφ + b_k sin 2πkφ.
+pub fn fourier_fit(y: &[f64], order: usize) -> [f64; 2 * WEAR_TE_FOURIER_ORDER + 1] {
+    let mut c = [0.0; 2 * WEAR_TE_FOURIER_ORDER + 1];
+    let n = y.len() as f64;
+    c[0] = y.iter().sum::<f64>() / n;
+    for k in 1..=order.min(WEAR_TE_FOURIER_ORDER) {
+        let (mut a, mut b) = (0.0, 0.0);
+        for (m, &v) in y.iter().enumerate() {
+            let th = 2.0 * PI * k as f64 * m as f64 / n;
+            a += v * th.cos();
+            b += v * th.sin();
+        }
+        c[2 * k - 1] = 2.0 * a / n;
+        c[2 * k] = 2.0 * b / n;
+    }
+    c
+}
+
+/// Evaluates a Fourier fit at phase φ (mesh periods).
+pub fn fourier_eval(c: &[f64], phase: f64) -> f64 {
+    let mut v = c[0];
+    for k in 1..=(c.len() - 1) / 2 {
+        let th = 2.0 * PI * k as f64 * phase;
+        v += c[2 * k - 1] * th.cos() + c[2 * k] * th.sin();
+    }
+    v
+}
