@@ -36,7 +36,7 @@ gearbox_sim:
     # Chosen by an inverse fit of the wear model to the study's Table 2 TVMS drops (-0.34 %,
     # -0.88 %, -1.61 % at N_s = 1e8, 2e8, 3e8): see README "Calibration"; the fit is reproduced
     # by `cargo test --release --test calibration -- --ignored --nocapture`.
-    load_torque_nm: 100.0
+    load_torque_nm: 198.0
 
     # ---- Wear: improved Archard law (SPEC section 1) ------------------------------------------
     wear_coefficient_m2_per_n: 5.0e-18 # study value k_s

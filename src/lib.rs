@@ -11,9 +11,12 @@
 //! ## Module map (data flows one way)
 //! - [`config`]: raw parameters → validated SI [`config::Params`].
 //! - [`gear`]: geometry, wear, stiffness, friction, mesh tables (pure).
+//! - `plot` (feature `cli`): PNG figures for the command line.
 //! - [`dynamics`]: the 24-DOF model and its fixed-step RK4 integrator (pure).
 
 pub mod config;
 pub mod dynamics;
 pub mod error;
 pub mod gear;
+#[cfg(feature = "cli")]
+pub mod plot;

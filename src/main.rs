@@ -1,1 +1,40 @@
-fn main() {}
+//! `gearbox-sim` command line: glue over the library. Exit status 2 for bad input (parameters,
+//! files, arguments), 1 for a failure while running.
+
+mod cli;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Worn helical gearbox simulator: mesh stiffness with wear, gear–rotor–bearing dynamics,
+/// virtual accelerometer telemetry.
+#[derive(Debug, Parser)]
+#[command(name = "gearbox-sim", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Time-varying mesh stiffness, load sharing, wear and wear transmission error per wear level.
+    Tvms(cli::tvms::TvmsArgs),
+    /// Print the effective parameters (defaults, file and overrides applied) as a ROS 2 params file.
+    Params(cli::ParamArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Tvms(args) => cli::tvms::run(&args),
+        Command::Params(args) => cli::print_params(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("gearbox-sim: {}", e.message());
+            ExitCode::from(e.exit_code())
+        }
+    }
+}

@@ -39,6 +39,8 @@ impl<const N: usize> Rk4<N> {
     }
 
     /// Advances `y` from `t` to `t + h` in place.
+    // Indexed loops over several arrays at once are the form the vectoriser handles best.
+    #[allow(clippy::needless_range_loop)]
     #[inline]
     pub fn step<S: OdeSystem<N> + ?Sized>(&mut self, sys: &S, t: f64, y: &mut [f64; N], h: f64) {
         let h2 = 0.5 * h;

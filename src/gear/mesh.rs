@@ -262,22 +262,31 @@ impl MeshModel {
         SliceStiffness { k }
     }
 
-    /// Slice j's path position at engagement coordinate ψ (mesh periods), if in contact.
-    fn slice_u(&self, j: usize, psi: f64) -> Option<f64> {
+    /// Slice j's contact at engagement coordinate ψ (mesh periods): its path position
+    /// (clamped into [0, L]) and the fraction of the slice's width in contact. A slice spans
+    /// Δb tan β_b of path; counting the part of it inside the path of contact (instead of
+    /// switching whole slices at their centres) makes K(ψ) continuous as lines enter and leave.
+    fn slice_u(&self, j: usize, psi: f64) -> Option<(f64, f64)> {
         let u = psi * self.geo.base_pitch - self.shift(j);
-        (0.0..=self.geo.path_length).contains(&u).then_some(u)
+        let half = 0.5 * self.slice_width * self.geo.base_helix_angle.tan();
+        let l = self.geo.path_length;
+        let inside = (u + half).min(l) - (u - half).max(0.0);
+        if inside <= 0.0 {
+            return None;
+        }
+        Some((u.clamp(0.0, l), (inside / (2.0 * half)).min(1.0)))
     }
 
-    /// Tooth-pair stiffness K(ψ) (N/m) and its number of slices in contact.
-    pub fn pair_stiffness(&self, ks: &SliceStiffness, psi: f64) -> (f64, usize) {
+    /// Tooth-pair stiffness K(ψ) (N/m) and its number of slices in contact (fractional).
+    pub fn pair_stiffness(&self, ks: &SliceStiffness, psi: f64) -> (f64, f64) {
         let p = self.disc.profile_points;
         let du = self.du();
         let mut sum = 0.0;
-        let mut count = 0;
+        let mut count = 0.0;
         for j in 0..self.disc.slices {
-            if let Some(u) = self.slice_u(j, psi) {
-                sum += interp(du, &ks.k[j * p..(j + 1) * p], u);
-                count += 1;
+            if let Some((u, frac)) = self.slice_u(j, psi) {
+                sum += frac * interp(du, &ks.k[j * p..(j + 1) * p], u);
+                count += frac;
             }
         }
         (sum, count)
@@ -294,11 +303,11 @@ impl MeshModel {
     /// Load per unit contact length on the pair at engagement ψ, N/m (zero out of contact).
     fn pair_line_load(&self, ks: &SliceStiffness, psi: f64) -> f64 {
         let (k, count) = self.pair_stiffness(ks, psi);
-        if count == 0 || k <= 0.0 {
+        if count <= 0.0 || k <= 0.0 {
             return 0.0;
         }
         let lsf = k / self.mesh_stiffness(ks, psi);
-        let length = count as f64 * self.slice_width / self.geo.base_helix_angle.cos();
+        let length = count * self.slice_width / self.geo.base_helix_angle.cos();
         lsf * self.normal_load() / length
     }
 
@@ -354,7 +363,7 @@ impl MeshModel {
                 (0..self.disc.slices)
                     .filter_map(|j| {
                         self.slice_u(j, phase + i as f64)
-                            .map(|u| self.total_wear(wear, j, u))
+                            .map(|(u, _)| self.total_wear(wear, j, u))
                     })
                     .reduce(f64::min)
             })
@@ -405,39 +414,36 @@ impl MeshModel {
                 let share = if km > 0.0 { k_i / km } else { 0.0 };
                 lsf.push(share);
                 let mut acc = [FrictionPart::default(); 2];
-                let mut counts = [0usize; 2];
-                let mut total = 0usize;
-                for j in 0..self.disc.slices {
-                    if self.slice_u(j, psi).is_some() {
-                        total += 1;
-                    }
-                }
-                let q = if total > 0 {
-                    share * f_n / (total as f64 * self.slice_width / cb)
+                let mut counts = [0.0f64; 2];
+                let total: f64 = (0..self.disc.slices)
+                    .filter_map(|j| self.slice_u(j, psi).map(|(_, f)| f))
+                    .sum();
+                let q = if total > 0.0 {
+                    share * f_n / (total * self.slice_width / cb)
                 } else {
                     0.0
                 };
                 for j in 0..self.disc.slices {
-                    let Some(u) = self.slice_u(j, psi) else {
+                    let Some((u, frac)) = self.slice_u(j, psi) else {
                         continue;
                     };
                     let (rho1, rho2) = self.geo.roll_distances(u);
                     let (v1, v2) = (omega1 * rho1, omega2 * rho2);
                     let side = usize::from(v1 >= v2);
                     let a = &mut acc[side];
-                    a.mu_ref += self.law.unclamped(q, v1 - v2, 0.5 * (v1 + v2));
-                    a.rho1 += rho1;
-                    a.rho2 += rho2;
-                    a.z += self.slice_z[j] - half_b;
-                    counts[side] += 1;
+                    a.mu_ref += frac * self.law.unclamped(q, v1 - v2, 0.5 * (v1 + v2));
+                    a.rho1 += frac * rho1;
+                    a.rho2 += frac * rho2;
+                    a.z += frac * (self.slice_z[j] - half_b);
+                    counts[side] += frac;
                 }
                 for side in 0..2 {
                     let c = counts[side];
                     let mut part = FrictionPart::default();
-                    if c > 0 && total > 0 {
-                        let cf = c as f64;
+                    if c > 0.0 && total > 0.0 {
+                        let cf = c;
                         part = FrictionPart {
-                            load: share * cf / total as f64,
+                            load: share * cf / total,
                             mu_ref: acc[side].mu_ref / cf,
                             sign: if side == 1 { 1.0 } else { -1.0 },
                             rho1: acc[side].rho1 / cf,
@@ -529,7 +535,7 @@ impl MeshTables {
     /// wrapped into [0, 1)). Linear interpolation; no allocation.
     #[inline]
     pub fn sample(&self, phase: f64) -> MeshSample {
-        let x = phase.rem_euclid(1.0) * self.n as f64;
+        let x = (phase - phase.floor()) * self.n as f64;
         let k = (x as usize).min(self.n - 1);
         let f = x - k as f64;
         let a = &self.rows[k * COLS..k * COLS + COLS];

@@ -5,4 +5,5 @@ pub mod friction;
 pub mod geometry;
 pub mod mesh;
 pub mod stiffness;
+pub mod summary;
 pub mod wear;

@@ -1,0 +1,98 @@
+//! Command implementations (the CLI edge: files, figures, terminal output).
+
+pub mod tvms;
+
+use std::path::PathBuf;
+
+use clap::Args;
+use gearbox_sim::config::{ParamLayers, Params};
+use gearbox_sim::error::ConfigError;
+
+/// A command failure: bad input (exit 2) or a failure while running (exit 1).
+#[derive(Debug)]
+pub enum CliError {
+    Input(String),
+    Run(String),
+}
+
+impl CliError {
+    pub fn message(&self) -> &str {
+        match self {
+            CliError::Input(m) | CliError::Run(m) => m,
+        }
+    }
+
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            CliError::Input(_) => 2,
+            CliError::Run(_) => 1,
+        }
+    }
+}
+
+impl From<ConfigError> for CliError {
+    fn from(e: ConfigError) -> Self {
+        CliError::Input(e.to_string())
+    }
+}
+
+/// Parameter sources shared by every command.
+#[derive(Debug, Clone, Args)]
+pub struct ParamArgs {
+    /// A ROS 2 parameter file (`gearbox_sim: ros__parameters: …`) layered over params/default.yaml.
+    #[arg(long, value_name = "FILE")]
+    pub params_file: Option<PathBuf>,
+    /// Override one parameter, e.g. `--set speed_rpm=3000` (repeatable; units in the names).
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+}
+
+impl ParamArgs {
+    /// The layered, not yet validated parameters.
+    pub fn layers(&self) -> Result<ParamLayers, CliError> {
+        let mut layers = ParamLayers::defaults();
+        if let Some(path) = &self.params_file {
+            let name = path.display().to_string();
+            let text = std::fs::read_to_string(path).map_err(|e| {
+                CliError::Input(format!("{name}: cannot read the params file: {e}"))
+            })?;
+            layers.apply_file(&name, &text)?;
+        }
+        for s in &self.set {
+            layers.apply_override(s)?;
+        }
+        Ok(layers)
+    }
+
+    /// Validated SI parameters.
+    pub fn params(&self) -> Result<Params, CliError> {
+        Ok(self.layers()?.validate()?)
+    }
+}
+
+/// `gearbox-sim params`: the effective parameter set, validated, as a params file.
+pub fn print_params(args: &ParamArgs) -> Result<(), CliError> {
+    let layers = args.layers()?;
+    layers.validate()?;
+    println!("{}:\n  ros__parameters:", gearbox_sim::config::NODE_NAME);
+    for key in layers.keys() {
+        if let Some(v) = layers.get(key) {
+            println!("    {key}: {v}");
+        }
+    }
+    Ok(())
+}
+
+/// Writes a file, naming it in the error.
+pub fn write_file(path: &std::path::Path, bytes: &[u8]) -> Result<(), CliError> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| {
+            CliError::Run(format!(
+                "{}: cannot create the directory: {e}",
+                dir.display()
+            ))
+        })?;
+    }
+    std::fs::write(path, bytes)
+        .map_err(|e| CliError::Run(format!("{}: cannot write: {e}", path.display())))
+}

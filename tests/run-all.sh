@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# The project's test command (README "Quick start"): every test, on a fresh machine.
+#
+# 1. The whole crate (library, CLI, integration tests, doctests) at its default features.
+# 2. The pure physics alone, without the CLI edge (--no-default-features): it must build and
+#    pass its tests with no ROS, MCAP, plotting or terminal code.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+echo "== cargo test (default features)"
+cargo test --locked
+
+echo "== cargo test --no-default-features --lib (pure physics alone)"
+cargo test --locked --no-default-features --lib
