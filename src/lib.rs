@@ -12,7 +12,10 @@
 //! - [`config`]: raw parameters → validated SI [`config::Params`].
 //! - [`gear`]: geometry, wear, stiffness, friction, mesh tables (pure).
 //! - [`dynamics`]: the 24-DOF model and its fixed-step RK4 integrator (pure).
+//! - [`analysis`]: spectra, STFT, Poincaré sections, motion classification, Lyapunov exponent,
+//!   bifurcation ranges (pure; generic over [`dynamics::rk4::OdeSystem`]).
 
+pub mod analysis;
 pub mod config;
 pub mod dynamics;
 pub mod error;

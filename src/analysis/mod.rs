@@ -1,0 +1,77 @@
+//! Signal and nonlinear-dynamics analysis (pure: no files, threads or clocks).
+//!
+//! - [`spectrum`]: windowed one-sided amplitude spectrum in physical units, peaks, line and
+//!   sideband detection (mesh frequency, harmonics, shaft frequencies, f_m/q families).
+//! - [`stft`]: short-time Fourier transform (time–frequency amplitude map).
+//! - [`poincare`]: stroboscopic Poincaré sections (from a uniform record or while integrating),
+//!   phase portraits, peak-to-peak.
+//! - [`classify`]: period-n / quasi-periodic / chaotic classification of Poincaré points.
+//! - [`lyapunov`]: top Lyapunov exponent by Benettin's two-trajectory renormalisation.
+//! - [`bifurcation`]: sweep results and their reduction into contiguous motion ranges.
+//! - [`reference`]: reference models shared by tests and benches (backlash spur pair,
+//!   forced linear oscillator, Lorenz system).
+//!
+//! Everything here is generic over [`crate::dynamics::rk4::OdeSystem`] and takes plain slices,
+//! so the 24-DOF model (an `OdeSystem<48>`) and the single-DOF references use the same code.
+
+pub mod spectrum;
+pub mod stft;
+
+use thiserror::Error;
+
+/// What is wrong with an analysis request. Each variant names the offending input.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum AnalysisError {
+    /// A signal, point set or sweep shorter than the method needs.
+    #[error("{what}: length {len} is too short (need at least {min})")]
+    TooShort {
+        what: &'static str,
+        len: usize,
+        min: usize,
+    },
+    /// Two inputs that must have the same length do not.
+    #[error("{what}: lengths differ ({expected} vs {got})")]
+    LengthMismatch {
+        what: &'static str,
+        expected: usize,
+        got: usize,
+    },
+    /// A NaN or infinite value in an input.
+    #[error("{what}: non-finite value at index {index}")]
+    NonFinite { what: &'static str, index: usize },
+    /// A parameter outside its valid range.
+    #[error("parameter `{name}` = {value}: {reason}")]
+    InvalidParameter {
+        name: &'static str,
+        value: f64,
+        reason: &'static str,
+    },
+    /// The integrated state became non-finite (the model blew up or the step is too large).
+    #[error("state became non-finite at t = {time}")]
+    Diverged { time: f64 },
+    /// Two trajectories of the Lyapunov estimator coincided exactly (zero separation), so the
+    /// direction of the perturbation is lost (e.g. all distance weights are zero).
+    #[error("trajectories coincide at t = {time}: zero separation, cannot renormalise")]
+    ZeroSeparation { time: f64 },
+}
+
+/// Returns the first non-finite index of `x`, as an error naming `what`.
+pub(crate) fn check_finite(what: &'static str, x: &[f64]) -> Result<(), AnalysisError> {
+    match x.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(AnalysisError::NonFinite { what, index }),
+        None => Ok(()),
+    }
+}
+
+/// Checks `value > 0` and finite.
+pub(crate) fn check_positive(name: &'static str, value: f64) -> Result<(), AnalysisError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(AnalysisError::InvalidParameter {
+            name,
+            value,
+            reason: "must be finite and > 0",
+        })
+    }
+}
