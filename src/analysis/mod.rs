@@ -14,6 +14,8 @@
 //! Everything here is generic over [`crate::dynamics::rk4::OdeSystem`] and takes plain slices,
 //! so the 24-DOF model (an `OdeSystem<48>`) and the single-DOF references use the same code.
 
+pub mod bifurcation;
+pub mod classify;
 pub mod lyapunov;
 pub mod poincare;
 pub mod reference;
