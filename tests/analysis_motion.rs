@@ -88,6 +88,28 @@ fn linear_forced_oscillator_is_period_one_with_negative_exponent() {
     assert!(o.points.len() == PERIODS);
 }
 
+/// x'' + 2ζx' + x = F₁ cos Ωτ + F₂ cos(√2 Ωτ): the section at period 2π/Ω is an ellipse
+/// (the √2 Ω response sampled at incommensurate times), λ₁ = −ζ.
+struct TwoToneOscillator;
+
+impl OdeSystem<2> for TwoToneOscillator {
+    fn rhs(&self, t: f64, y: &[f64; 2], dy: &mut [f64; 2]) {
+        dy[0] = y[1];
+        dy[1] = 0.5 * (0.7 * t).cos() + 0.3 * (0.7 * std::f64::consts::SQRT_2 * t).cos()
+            - 0.1 * y[1]
+            - y[0];
+    }
+}
+
+#[test]
+fn incommensurate_forcing_is_quasi_periodic() {
+    let o = run(&TwoToneOscillator, 2.0 * std::f64::consts::PI / 0.7, true);
+    assert!((o.lambda + 0.05).abs() < 2e-3, "λ1 = {}", o.lambda);
+    assert_eq!(o.motion.as_str(), "quasi-periodic");
+    let c = classify(&o.points, None, &ClassifierSettings::default()).unwrap();
+    assert_eq!(c.motion, Motion::QuasiPeriodic, "{:?}", c.curve_ratio);
+}
+
 #[test]
 fn backlash_pair_period_one() {
     let o = backlash(0.6);

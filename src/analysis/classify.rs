@@ -11,18 +11,23 @@
 //!    *are* the attractor size apart, are never merged. The absolute floor (1e-6 of the point
 //!    magnitude) only matters for a period-1 orbit, whose range is round-off.
 //! 2. **unresolved**: no period ≤ `max_period` but an exact repeat with `max_period` < n ≤ M/3
-//!    (a long-period orbit, or a sweep step that did not settle). Also when λ·T < −`lambda_tol`
-//!    without any repeat (a negative exponent excludes chaos and quasi-periodicity, so the orbit
-//!    is periodic with a period the record cannot show).
-//! 3. With λ (given as λ·T, log growth per forcing period): λ·T > `lambda_tol` → **chaotic**,
-//!    |λ·T| ≤ `lambda_tol` → **quasi-periodic** (a torus has λ₁ = 0; the finite-time estimate
-//!    over M periods scatters by O(1/M) per period, hence lambda_tol = 0.01 for M ≳ 200).
-//! 4. Without λ: 2-D points whose tour in angle order about their centroid is at most
-//!    `curve_ratio` (1.5) times their convex-hull perimeter lie on a closed curve →
-//!    **quasi-periodic**; otherwise **chaotic**. (A fractal cloud ordered by angle zigzags
-//!    radially, so its tour is many hull perimeters long; a thin chaotic band can pass for a
-//!    curve, which is why λ decides when given.) 1-D points without λ cannot show a curve and
-//!    are called chaotic.
+//!    (a long-period orbit, or a sweep step that did not settle).
+//! 3. Closed-curve test (2-D points): the tour of the points in angle order about their
+//!    centroid is at most `curve_ratio` (1.5) times their convex-hull perimeter (coordinates
+//!    scaled by their ranges). A fractal cloud ordered by angle zigzags radially, so its tour
+//!    is many hull perimeters long; a thin chaotic band can pass for a curve, which is why λ
+//!    decides when given.
+//! 4. With λ (given as λ·T, log growth per forcing period):
+//!    - λ·T > `lambda_tol` → **chaotic**;
+//!    - |λ·T| ≤ `lambda_tol` → **quasi-periodic** (a self-excited torus has λ₁ = 0; the
+//!      finite-time estimate over M periods scatters by O(1/M) per period, hence
+//!      lambda_tol = 0.01 for M ≳ 200);
+//!    - λ·T < −`lambda_tol` and a closed curve → **quasi-periodic** (a torus driven by a
+//!      second, incommensurate forcing frequency: the driving phase is not in the state, so
+//!      the measured λ₁ is negative), otherwise **unresolved** (a negative exponent excludes
+//!      chaos, so the orbit is periodic with a period the record cannot show, or unsettled).
+//! 5. Without λ: a closed curve → **quasi-periodic**, otherwise **chaotic**. 1-D points
+//!    without λ cannot show a curve and are called chaotic.
 //!
 //! References: Moon, *Chaotic Vibrations* (1987) §2 for the section signatures; Kahraman &
 //! Singh (1990) use the same Poincaré-map reading for the backlash gear pair.
@@ -299,20 +304,20 @@ pub fn classify<const D: usize>(
     if long_repeat {
         return Ok(out);
     }
+    let on_curve = if D == 2 {
+        let p2: Vec<[f64; 2]> = points.iter().map(|p| [p[0], p[1]]).collect();
+        let r = curve_tour_ratio(&p2, [size[0], size[1]]);
+        out.curve_ratio = Some(r);
+        r <= s.curve_ratio
+    } else {
+        false
+    };
     out.motion = match lambda_per_period {
         Some(l) if l > s.lambda_tol => Motion::Chaotic,
         Some(l) if l >= -s.lambda_tol => Motion::QuasiPeriodic,
+        Some(_) if on_curve => Motion::QuasiPeriodic,
         Some(_) => Motion::Unresolved,
-        None if D == 2 => {
-            let p2: Vec<[f64; 2]> = points.iter().map(|p| [p[0], p[1]]).collect();
-            let r = curve_tour_ratio(&p2, [size[0], size[1]]);
-            out.curve_ratio = Some(r);
-            if r <= s.curve_ratio {
-                Motion::QuasiPeriodic
-            } else {
-                Motion::Chaotic
-            }
-        }
+        None if on_curve => Motion::QuasiPeriodic,
         None => Motion::Chaotic,
     };
     Ok(out)

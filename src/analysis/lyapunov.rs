@@ -222,6 +222,7 @@ mod tests {
             weights: [1.0; 3],
         };
         let (e, _) = top_lyapunov(&Lorenz::default(), 0.0, [1.0, 1.0, 1.0], &s).unwrap();
+        eprintln!("Lorenz λ1 = {:.4}, spread {:.4}", e.exponent, e.spread);
         assert!((e.exponent - 0.9056).abs() < 0.05, "λ1 = {}", e.exponent);
         assert!(e.converged(0.05), "spread {}", e.spread);
         assert!((e.averaging_time - 1000.0).abs() < 1e-9);

@@ -16,6 +16,22 @@
 //!
 //! The FFT is planned once ([`SpectrumAnalyzer::new`], realfft) and its buffers reused, so
 //! [`SpectrumAnalyzer::amplitude_into`] does not allocate.
+//!
+//! ```
+//! use gearbox_sim::analysis::spectrum::{SpectrumAnalyzer, Window};
+//! // 0.05 mm at 2327 Hz sampled at 2^15 Hz for 1 s: bin 2327 (Δf = 1 Hz) reads 0.05.
+//! let fs = 32768.0;
+//! let x: Vec<f64> = (0..32768)
+//!     .map(|i| 0.05 * (2.0 * std::f64::consts::PI * 2327.0 * i as f64 / fs).sin())
+//!     .collect();
+//! let mut an = SpectrumAnalyzer::new(x.len(), fs, Window::Hann)?;
+//! let s = an.amplitude(&x)?;
+//! assert_eq!(an.resolution(), 1.0);
+//! assert!((s.amplitudes[2327] - 0.05).abs() < 1e-12);
+//! let p = s.peaks(1e-3, 1)[0];
+//! assert!((p.frequency - 2327.0).abs() < 1e-6);
+//! # Ok::<(), gearbox_sim::analysis::AnalysisError>(())
+//! ```
 
 use std::sync::Arc;
 
