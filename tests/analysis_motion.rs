@@ -134,6 +134,26 @@ fn backlash_pair_period_doubling_cascade() {
     }
 }
 
+/// Periodic windows inside the chaotic band: period-3 at F_a = 0.3, Ω = 1.26 (our sweep: window
+/// 1.25–1.27 between chaos at 1.22 and 1.28) and period-7 at F_a = 0.2, Ω = 1.13 (window
+/// 1.12–1.15).
+#[test]
+fn backlash_pair_periodic_windows() {
+    for (f_alt, omega, n) in [(0.3, 1.26, 3), (0.2, 1.13, 7)] {
+        let sys = BacklashSpurPair {
+            f_alt,
+            ..BacklashSpurPair::kahraman_singh(omega)
+        };
+        let o = run(&sys, sys.period(), true);
+        eprintln!(
+            "F_a={f_alt} Ω={omega}: {} λ={:.4} λT={:.3} section spread={:.3}",
+            o.motion, o.lambda, o.lambda_t, o.p2p
+        );
+        assert_eq!(o.motion, Motion::Periodic(n), "Ω = {omega}");
+        assert!(o.lambda < 0.0);
+    }
+}
+
 #[test]
 fn backlash_pair_chaos() {
     for omega in [1.1, 1.5] {
@@ -176,8 +196,7 @@ fn sweep_reduces_to_ranges() {
 
 /// Spectrum of x(τ) over 128 forcing periods at 256 samples per period: the forcing line sits
 /// on bin 128, f_m/2 on bin 64.
-fn dominant_sideband(omega: f64) -> SidebandInterval {
-    let sys = BacklashSpurPair::kahraman_singh(omega);
+fn dominant_sideband(sys: BacklashSpurPair) -> SidebandInterval {
     let period = sys.period();
     let spp = 256;
     let h = period / spp as f64;
@@ -210,13 +229,22 @@ fn dominant_sideband(omega: f64) -> SidebandInterval {
 
 #[test]
 fn sideband_interval_follows_the_period() {
-    assert_eq!(dominant_sideband(0.6), SidebandInterval::None);
+    let ks = BacklashSpurPair::kahraman_singh;
+    assert_eq!(dominant_sideband(ks(0.6)), SidebandInterval::None);
     assert_eq!(
-        dominant_sideband(0.85),
+        dominant_sideband(ks(0.85)),
         SidebandInterval::Subharmonic { q: 2 }
     );
     assert_eq!(
-        dominant_sideband(0.9),
+        dominant_sideband(ks(0.9)),
         SidebandInterval::Subharmonic { q: 4 }
+    );
+    let p3 = BacklashSpurPair {
+        f_alt: 0.3,
+        ..ks(1.26)
+    };
+    assert_eq!(
+        dominant_sideband(p3),
+        SidebandInterval::Subharmonic { q: 3 }
     );
 }
