@@ -229,6 +229,43 @@ mod tests {
     }
 
     #[test]
+    fn lorenz_with_distance_on_x_only() {
+        // λ₁ does not depend on the norm: weighting only x gives the same exponent.
+        let s = LyapunovSettings {
+            step: 0.01,
+            steps_per_renorm: 50,
+            transient_steps: 2000,
+            settle_renorms: 20,
+            renorms: 2000,
+            d0: 1e-8,
+            weights: [1.0, 0.0, 0.0],
+        };
+        let (e, _) = top_lyapunov(&Lorenz::default(), 0.0, [1.0, 1.0, 1.0], &s).unwrap();
+        eprintln!("Lorenz (x only) λ1 = {:.4}", e.exponent);
+        assert!((e.exponent - 0.9056).abs() < 0.05, "λ1 = {}", e.exponent);
+    }
+
+    #[test]
+    fn backlash_chaos_exponent_does_not_depend_on_renormalisation_interval() {
+        // Non-smooth system: renormalising every period or every quarter period must agree.
+        let sys = crate::analysis::reference::BacklashSpurPair::kahraman_singh(1.5);
+        let t = sys.period();
+        let mut lam = Vec::new();
+        for per_period in [1usize, 4] {
+            let mut s = LyapunovSettings::per_period(t, 400, 200, 400);
+            s.steps_per_renorm = 400 / per_period;
+            s.settle_renorms *= per_period;
+            s.renorms *= per_period;
+            lam.push(top_lyapunov(&sys, 0.0, [0.1, 0.0], &s).unwrap().0.exponent);
+        }
+        eprintln!("backlash Ω = 1.5: λ1 = {lam:?}");
+        assert!(
+            lam[0] > 0.05 && (lam[0] - lam[1]).abs() < 0.1 * lam[0],
+            "{lam:?}"
+        );
+    }
+
+    #[test]
     fn linear_oscillator_exponent_is_minus_zeta() {
         // x'' + 2ζx' + x = F cos Ωτ: both Floquet exponents are −ζ (underdamped), so λ₁ = −ζ.
         let sys = ForcedLinearOscillator {
