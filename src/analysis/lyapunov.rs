@@ -41,16 +41,20 @@ pub struct LyapunovSettings<const N: usize> {
     pub settle_renorms: usize,
     /// Counted renormalisations M.
     pub renorms: usize,
-    /// Initial / renormalised separation d₀ in the weighted norm (state units).
+    /// Initial / renormalised separation d₀ in the weighted norm (state units). Take about
+    /// 1e-8 of the attractor size in that norm: 1e-8 suits the dimensionless references; for
+    /// the SI gear model with µm-scale mesh displacements it is ~1e-13 m.
     pub d0: f64,
-    /// Weights wᵢ ≥ 0 of the distance (0 leaves a component out; at least one > 0).
+    /// Weights wᵢ ≥ 0 of the distance (0 leaves a component out; at least one > 0). With
+    /// displacements and velocities in one state, weigh velocities by 1/ω² (ω: the forcing
+    /// angular frequency) so both count alike.
     pub weights: [f64; N],
 }
 
 impl<const N: usize> LyapunovSettings<N> {
     /// Renormalise once per forcing `period` with `steps_per_period` RK4 steps; discard
     /// `transient_periods` (reference alone) and 10 % of `periods` (settling, at least 5);
-    /// d₀ = 1e-8, all weights 1.
+    /// d₀ = 1e-8, all weights 1 (adjust both for a dimensional model, see the fields).
     pub fn per_period(
         period: f64,
         steps_per_period: usize,

@@ -8,7 +8,7 @@
 //! - [`classify`]: period-n / quasi-periodic / chaotic classification of Poincaré points.
 //! - [`lyapunov`]: top Lyapunov exponent by Benettin's two-trajectory renormalisation.
 //! - [`bifurcation`]: sweep results and their reduction into contiguous motion ranges.
-//! - [`reference`]: reference models shared by tests and benches (backlash spur pair,
+//! - [`reference`](mod@reference): reference models shared by tests and benches (backlash spur pair,
 //!   forced linear oscillator, Lorenz system).
 //!
 //! Everything here is generic over [`crate::dynamics::rk4::OdeSystem`] and takes plain slices,

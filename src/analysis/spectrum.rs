@@ -1,16 +1,16 @@
 //! One-sided amplitude spectrum of a real signal, peaks, lines and sidebands.
 //!
 //! # Signal-processing background
-//! For a record x[n], n = 0…N−1, sampled at f_s, with window w[n], the DFT is
-//! X[k] = Σ w[n] x[n] e^{−2πikn/N}, at frequencies f_k = k·f_s/N (resolution Δf = f_s/N).
-//! A sine A·cos(2π f_k n/f_s + φ) at a bin centre gives |X[k]| = A·Σw/2, so the one-sided
+//! For a record x\[n\], n = 0…N−1, sampled at f_s, with window w\[n\], the DFT is
+//! X\[k\] = Σ w\[n\] x\[n\] e^{−2πikn/N}, at frequencies f_k = k·f_s/N (resolution Δf = f_s/N).
+//! A sine A·cos(2π f_k n/f_s + φ) at a bin centre gives |X\[k\]| = A·Σw/2, so the one-sided
 //! amplitude spectrum in the signal's own units is
 //!
-//! A[k] = 2|X[k]| / Σw  (0 < k < N/2),   A[0] = |X[0]| / Σw,   A[N/2] = |X[N/2]| / Σw (N even),
+//! A\[k\] = 2|X\[k\]| / Σw  (0 < k < N/2),   A\[0\] = |X\[0\]| / Σw,   A\[N/2\] = |X\[N/2\]| / Σw (N even),
 //!
 //! i.e. the window's coherent gain Σw/N is divided out (Harris 1978, Proc. IEEE 66(1), §III).
 //! Between bins a Hann-windowed tone reads low by up to 1.42 dB (scalloping loss); [`Spectrum::peaks`]
-//! corrects it with the two-bin Hann interpolation δ = (2a − 1)/(a + 1), a = A[k±1]/A[k]
+//! corrects it with the two-bin Hann interpolation δ = (2a − 1)/(a + 1), a = A\[k±1\]/A\[k\]
 //! (Grandke 1983, IEEE Trans. Instrum. Meas. 32(2)), and the Hann response
 //! W(δ) = sinc(δ)/(1 − δ²).
 //!
@@ -46,10 +46,10 @@ use super::{check_finite, check_positive, AnalysisError};
 pub enum Window {
     /// w = 1. Exact for tones on bin centres, strong leakage otherwise.
     Rectangular,
-    /// w[n] = 0.5 − 0.5 cos(2πn/N): the default (sidelobes −31 dB, falling 18 dB/octave).
+    /// w\[n\] = 0.5 − 0.5 cos(2πn/N): the default (sidelobes −31 dB, falling 18 dB/octave).
     #[default]
     Hann,
-    /// w[n] = 0.54 − 0.46 cos(2πn/N) (first sidelobe −43 dB).
+    /// w\[n\] = 0.54 − 0.46 cos(2πn/N) (first sidelobe −43 dB).
     Hamming,
 }
 
