@@ -13,7 +13,10 @@
 //! - [`gear`]: geometry, wear, stiffness, friction, mesh tables (pure).
 //! - `plot` (feature `cli`): PNG figures for the command line.
 //! - [`dynamics`]: the 24-DOF model and its fixed-step RK4 integrator (pure).
+//! - [`analysis`]: spectra, STFT, Poincaré sections, motion classification, Lyapunov exponent,
+//!   bifurcation ranges (pure; generic over [`dynamics::rk4::OdeSystem`]).
 
+pub mod analysis;
 pub mod config;
 pub mod dynamics;
 pub mod error;
