@@ -206,3 +206,82 @@ fn format_tick(v: f64) -> String {
         format!("{v:.2e}")
     }
 }
+
+/// A heat map (time–frequency maps): `values[row * cols + col]` over x (rows) and y (cols)
+/// axes, colour by value (linear, dark → bright), with its axes, units and a colour-scale note.
+pub struct HeatMap<'a> {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    /// Row coordinates (x axis), ascending.
+    pub x: &'a [f64],
+    /// Column coordinates (y axis), ascending.
+    pub y: &'a [f64],
+    pub values: &'a [f64],
+    /// Unit of the values, for the caption.
+    pub unit: String,
+}
+
+fn colormap(t: f64) -> RGBColor {
+    // A perceptually ordered dark-blue → yellow ramp (viridis-like, 5 stops).
+    const STOPS: [(f64, [f64; 3]); 5] = [
+        (0.0, [68.0, 1.0, 84.0]),
+        (0.25, [59.0, 82.0, 139.0]),
+        (0.5, [33.0, 145.0, 140.0]),
+        (0.75, [94.0, 201.0, 98.0]),
+        (1.0, [253.0, 231.0, 37.0]),
+    ];
+    let t = t.clamp(0.0, 1.0);
+    let i = STOPS.iter().rposition(|s| s.0 <= t).unwrap_or(0).min(STOPS.len() - 2);
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    let f = (t - a.0) / (b.0 - a.0);
+    let c = |k: usize| (a.1[k] + (b.1[k] - a.1[k]) * f).round() as u8;
+    RGBColor(c(0), c(1), c(2))
+}
+
+/// Draws a heat map into a PNG.
+pub fn draw_heatmap(path: &Path, map: &HeatMap<'_>, size: (u32, u32)) -> Result<(), PlotError> {
+    register_font();
+    let err = |m: String| PlotError {
+        path: path.display().to_string(),
+        message: m,
+    };
+    let (nx, ny) = (map.x.len(), map.y.len());
+    if nx < 2 || ny < 2 || map.values.len() != nx * ny {
+        return Err(err(format!("heat map needs ≥ 2 × 2 values, got {nx} × {ny}")));
+    }
+    let vmax = map.values.iter().copied().filter(|v| v.is_finite()).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
+    let root = BitMapBackend::new(path, size).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let caption = format!("{} (colour ∝ √amplitude, max {:.3e} {})", map.title, vmax, map.unit);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(caption, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(85)
+        .build_cartesian_2d(map.x[0]..map.x[nx - 1], map.y[0]..map.y[ny - 1])
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc(&map.x_label)
+        .y_desc(&map.y_label)
+        .label_style(("sans-serif", 14))
+        .x_label_formatter(&|v| format_tick(*v))
+        .y_label_formatter(&|v| format_tick(*v))
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
+    let dx = (map.x[nx - 1] - map.x[0]) / (nx - 1) as f64;
+    let dy = (map.y[ny - 1] - map.y[0]) / (ny - 1) as f64;
+    chart
+        .draw_series((0..nx).flat_map(|i| {
+            (0..ny).map(move |j| {
+                let v = map.values[i * ny + j] / vmax;
+                let (x0, y0) = (map.x[i] - 0.5 * dx, map.y[j] - 0.5 * dy);
+                Rectangle::new([(x0, y0), (x0 + dx, y0 + dy)], colormap(v.sqrt()).filled())
+            })
+        }))
+        .map_err(|e| err(e.to_string()))?;
+    root.present().map_err(|e| err(e.to_string()))?;
+    Ok(())
+}

@@ -1,0 +1,329 @@
+//! The study's experiments on the 24-DOF model (pure: no files, threads or clocks): a
+//! fixed-speed run with its Poincaré section, spectrum, top Lyapunov exponent and motion
+//! class, as `simulate` reports it, and the lighter per-speed run a bifurcation sweep makes.
+//!
+//! # What is measured
+//! - The response is the dynamic mesh displacement x_n (SPEC §5, m): the relative
+//!   displacement of the teeth along the normal line of action, the coordinate the mesh force
+//!   acts on. Its peak-to-peak over the recorded periods is what we compare with the study's
+//!   Table 3 "peak-to-peak vibration displacement".
+//! - Poincaré section: (x_n, ẋ_n) once per mesh period (the step divides the mesh period, so
+//!   the section is taken exactly at a step).
+//! - Top Lyapunov exponent: Benettin's two-trajectory renormalisation on the full state, once
+//!   per mesh period, with the distance in metres (rotations × the gear's base radius,
+//!   velocities ÷ 2πf_m); nonlinear equations only, so it is valid across the backlash.
+//! - Spectrum of x_n (Hann, amplitude in m) over a whole number of mesh periods divisible by
+//!   1…8 and by the tooth numbers' shaft ratios, so f_m, f_m/q and f_r fall on bins.
+
+use serde::Serialize;
+
+use crate::analysis::classify::{classify, Classification, ClassifierSettings, Motion};
+use crate::analysis::spectrum::{SidebandReport, SidebandSearch, Spectrum, SpectrumAnalyzer, Window};
+use crate::analysis::AnalysisError;
+use crate::config::Params;
+use crate::dynamics::dof::{Dof, N_DOF, N_STATE};
+use crate::dynamics::simulator::Simulation;
+use crate::error::DynamicsError;
+use crate::gear::mesh::MeshTables;
+
+/// What a case failed on.
+#[derive(Debug, thiserror::Error)]
+pub enum StudyError {
+    #[error(transparent)]
+    Dynamics(#[from] DynamicsError),
+    #[error(transparent)]
+    Analysis(#[from] AnalysisError),
+    /// The step does not divide the mesh period (the section needs it).
+    #[error("steps per mesh period {steps} must be a whole number ≥ 8 (step {step} s, mesh period {period} s)")]
+    Step { steps: f64, step: f64, period: f64 },
+}
+
+/// How long and what to record.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct CaseSettings {
+    /// Mesh periods discarded before recording.
+    pub transient_periods: usize,
+    /// Mesh periods recorded (time series, section, spectrum).
+    pub record_periods: usize,
+    /// Mesh periods of Lyapunov renormalisation (0: not computed).
+    pub lyapunov_periods: usize,
+    /// Keep every n-th step in the time series.
+    pub decimation: usize,
+    /// Initial separation of the Lyapunov trajectories, m.
+    pub lyapunov_d0: f64,
+}
+
+impl CaseSettings {
+    /// `simulate`'s defaults for a run of `duration` seconds at mesh frequency `f_m` (Hz):
+    /// a fifth of it (at least 200 periods) is transient; the rest is recorded, rounded down to
+    /// a multiple of 1680 = lcm(1…8, 48) periods when it is long enough (lines on bins).
+    pub fn for_duration(duration: f64, f_m: f64) -> Self {
+        let total = (duration * f_m).round().max(400.0) as usize;
+        let transient = (total / 5).max(200);
+        let mut record = total.saturating_sub(transient).max(64);
+        for block in [1680usize, 840, 120, 24] {
+            if record >= block {
+                record -= record % block;
+                break;
+            }
+        }
+        Self {
+            transient_periods: transient,
+            record_periods: record,
+            lyapunov_periods: record.clamp(100, 600),
+            decimation: 1,
+            lyapunov_d0: 1e-10,
+        }
+    }
+
+    /// A sweep point: 400 transient periods, 240 recorded, 300 for the Lyapunov exponent.
+    pub fn sweep(lyapunov: bool) -> Self {
+        Self {
+            transient_periods: 400,
+            record_periods: 240,
+            lyapunov_periods: if lyapunov { 300 } else { 0 },
+            decimation: 1,
+            lyapunov_d0: 1e-10,
+        }
+    }
+}
+
+/// The recorded trajectory of a case.
+#[derive(Debug, Clone)]
+pub struct Record {
+    /// Sample interval of the time series, s.
+    pub dt: f64,
+    /// Time of the first sample, s.
+    pub t0: f64,
+    /// x_n, m.
+    pub x_n: Vec<f64>,
+    /// ẋ_n, m/s.
+    pub v_n: Vec<f64>,
+    /// Mesh force F_m, N.
+    pub force: Vec<f64>,
+    /// Pinion lateral displacement along y, m.
+    pub pinion_y: Vec<f64>,
+    /// Poincaré points (x_n, ẋ_n), once per mesh period.
+    pub section: Vec<[f64; 2]>,
+    /// Mesh period, s.
+    pub mesh_period: f64,
+    /// Simulated seconds (transient + record).
+    pub simulated: f64,
+}
+
+/// Steps per mesh period of a simulation (must be whole).
+pub fn steps_per_period(sim: &Simulation) -> Result<usize, StudyError> {
+    let period = mesh_period(sim);
+    let steps = period / sim.step_size();
+    if (steps - steps.round()).abs() > 1e-6 || steps.round() < 8.0 {
+        return Err(StudyError::Step {
+            steps,
+            step: sim.step_size(),
+            period,
+        });
+    }
+    Ok(steps.round() as usize)
+}
+
+/// Mesh period at the simulation's commanded speed, s.
+pub fn mesh_period(sim: &Simulation) -> f64 {
+    2.0 * std::f64::consts::PI / (sim.model().z1 * sim.pinion_speed())
+}
+
+/// Runs the transient, then records `settings.record_periods` periods.
+pub fn record(sim: &mut Simulation, settings: &CaseSettings) -> Result<Record, StudyError> {
+    let spp = steps_per_period(sim)?;
+    sim.advance(settings.transient_periods * spp)?;
+    let dec = settings.decimation.max(1);
+    let n = settings.record_periods * spp / dec;
+    let mut r = Record {
+        dt: sim.step_size() * dec as f64,
+        t0: sim.time(),
+        x_n: Vec::with_capacity(n),
+        v_n: Vec::with_capacity(n),
+        force: Vec::with_capacity(n),
+        pinion_y: Vec::with_capacity(n),
+        section: Vec::with_capacity(settings.record_periods),
+        mesh_period: mesh_period(sim),
+        simulated: 0.0,
+    };
+    for k in 0..settings.record_periods * spp {
+        if k % spp == 0 {
+            let m = sim.mesh_state();
+            r.section.push([m.x_n, m.v_n]);
+        }
+        if k % dec == 0 {
+            let m = sim.mesh_state();
+            r.x_n.push(m.x_n);
+            r.v_n.push(m.v_n);
+            r.force.push(m.force);
+            r.pinion_y.push(sim.displacement(Dof::G1Y));
+        }
+        sim.step()?;
+    }
+    r.simulated = sim.time();
+    Ok(r)
+}
+
+/// Distance weights: translations 1, rotations × base radius, velocities ÷ 2πf_m (all → m).
+fn weights(sim: &Simulation) -> [f64; N_STATE] {
+    let m = sim.model();
+    let w_m = 2.0 * std::f64::consts::PI / mesh_period(sim);
+    let mut w = [1.0; N_STATE];
+    for d in Dof::ALL {
+        let len = match d {
+            Dof::G1RX | Dof::G1RY | Dof::G1RZ => m.gears[0].r_base,
+            Dof::G2RX | Dof::G2RY | Dof::G2RZ => m.gears[1].r_base,
+            _ => 1.0,
+        };
+        w[d.pos()] = len;
+        w[d.vel()] = len / w_m;
+    }
+    w
+}
+
+fn distance(a: &[f64; N_STATE], b: &[f64; N_STATE], w: &[f64; N_STATE]) -> f64 {
+    a.iter()
+        .zip(b)
+        .zip(w)
+        .map(|((x, y), w)| ((x - y) * w).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// Top Lyapunov exponent (1/s) from the current state of `sim` (which it advances), by
+/// Benettin's renormalisation once per mesh period over `periods` periods after 20 settling
+/// periods. The perturbation starts along a fixed direction with equal weighted components.
+pub fn lyapunov_exponent(sim: &mut Simulation, periods: usize, d0: f64) -> Result<f64, StudyError> {
+    let spp = steps_per_period(sim)?;
+    let w = weights(sim);
+    let mut other = sim.clone();
+    let mut y = *sim.state();
+    let scale = d0 / (N_STATE as f64).sqrt();
+    for (i, v) in y.iter_mut().enumerate() {
+        let sign = if (i * 7 + 3) % 5 < 3 { 1.0 } else { -1.0 };
+        *v += sign * scale / w[i];
+    }
+    other.set_state(y);
+    let settle = 20;
+    let mut sum = 0.0;
+    for p in 0..settle + periods {
+        sim.advance(spp)?;
+        other.advance(spp)?;
+        let (a, b) = (*sim.state(), *other.state());
+        let d = distance(&a, &b, &w);
+        if d == 0.0 || !d.is_finite() {
+            return Err(StudyError::Analysis(AnalysisError::ZeroSeparation { time: sim.time() }));
+        }
+        if p >= settle {
+            sum += (d / d0).ln();
+        }
+        let mut y = b;
+        for i in 0..N_STATE {
+            y[i] = a[i] + (b[i] - a[i]) * d0 / d;
+        }
+        other.set_state(y);
+    }
+    Ok(sum / (periods as f64 * mesh_period(sim)))
+}
+
+/// Analysis of a recorded case.
+#[derive(Debug, Clone, Serialize)]
+pub struct CaseAnalysis {
+    /// Motion class with its evidence.
+    pub classification: Classification,
+    /// Peak-to-peak of x_n over the record, m.
+    pub peak_to_peak_displacement_m: f64,
+    /// Sidebands around f_m in the x_n spectrum.
+    pub sidebands: Option<SidebandReport>,
+    /// Spectrum of x_n (amplitude, m).
+    #[serde(skip)]
+    pub spectrum: Option<Spectrum>,
+    /// Strongest spectral line and its frequency (Hz), excluding DC.
+    pub dominant_frequency_hz: Option<f64>,
+}
+
+/// Classifies, measures and (when `with_spectrum`) analyses the spectrum of a record.
+/// `lambda` is the top Lyapunov exponent (1/s), if computed. `shaft_hz` = [f_r1, f_r2].
+pub fn analyse(
+    record: &Record,
+    lambda: Option<f64>,
+    f_m: f64,
+    shaft_hz: [f64; 2],
+    with_spectrum: bool,
+) -> Result<CaseAnalysis, StudyError> {
+    let lambda_t = lambda.map(|l| l * record.mesh_period);
+    let classification = classify(&record.section, lambda_t, &ClassifierSettings::default())?;
+    let ptp = crate::gear::summary::peak_to_peak(record.x_n.iter().copied());
+    let (mut sidebands, mut spectrum, mut dominant) = (None, None, None);
+    if with_spectrum {
+        let mean = record.x_n.iter().sum::<f64>() / record.x_n.len() as f64;
+        let centred: Vec<f64> = record.x_n.iter().map(|v| v - mean).collect();
+        let mut an = SpectrumAnalyzer::new(centred.len(), 1.0 / record.dt, Window::Hann)?;
+        let s = an.amplitude(&centred)?;
+        sidebands = Some(s.sidebands(&SidebandSearch::new(f_m, &shaft_hz))?);
+        dominant = s.peaks(0.0, 1).first().map(|p| p.frequency);
+        spectrum = Some(s);
+    }
+    Ok(CaseAnalysis {
+        classification,
+        peak_to_peak_displacement_m: ptp,
+        sidebands,
+        spectrum,
+        dominant_frequency_hz: dominant,
+    })
+}
+
+/// A sweep point: record and classify at one speed (and λ when asked).
+#[derive(Debug, Clone, Serialize)]
+pub struct SweepPointResult {
+    pub speed_rpm: f64,
+    pub motion: Motion,
+    pub period: Option<usize>,
+    pub lyapunov_exponent_per_s: Option<f64>,
+    pub peak_to_peak_displacement_m: f64,
+    /// Poincaré x_n values, m (the bifurcation diagram's points).
+    pub section_x_n: Vec<f64>,
+}
+
+/// One sweep point at `speed_rpm` with mesh tables of the wear level (speed set on a copy).
+pub fn sweep_point(
+    params: &Params,
+    tables: &MeshTables,
+    speed_rpm: f64,
+    settings: &CaseSettings,
+) -> Result<SweepPointResult, StudyError> {
+    let mut p = params.clone();
+    p.operating.pinion_speed = crate::config::rpm_to_rad_per_s(speed_rpm);
+    let mut sim = Simulation::new(&p, tables.clone());
+    let rec = record(&mut sim, settings)?;
+    let lambda = if settings.lyapunov_periods > 0 {
+        Some(lyapunov_exponent(&mut sim, settings.lyapunov_periods, settings.lyapunov_d0)?)
+    } else {
+        None
+    };
+    let shafts = shaft_frequencies(&p);
+    let a = analyse(&rec, lambda, mesh_frequency(&p), shafts, false)?;
+    Ok(SweepPointResult {
+        speed_rpm,
+        motion: a.classification.motion,
+        period: a.classification.motion.period(),
+        lyapunov_exponent_per_s: lambda,
+        peak_to_peak_displacement_m: a.peak_to_peak_displacement_m,
+        section_x_n: rec.section.iter().map(|p| p[0]).collect(),
+    })
+}
+
+/// Mesh frequency z₁ n / 60 at the parameters' speed, Hz.
+pub fn mesh_frequency(p: &Params) -> f64 {
+    p.gear.z1 as f64 * p.operating.pinion_speed / (2.0 * std::f64::consts::PI)
+}
+
+/// Shaft frequencies [pinion, wheel], Hz.
+pub fn shaft_frequencies(p: &Params) -> [f64; 2] {
+    let f1 = p.operating.pinion_speed / (2.0 * std::f64::consts::PI);
+    [f1, f1 * p.gear.z1 as f64 / p.gear.z2 as f64]
+}
+
+/// Number of DOFs, re-exported for reports.
+pub const DOFS: usize = N_DOF;
