@@ -58,3 +58,51 @@ gearbox_sim:
     # ---- Operating point -----------------------------------------------------------------------
     speed_rpm: 5818.0                 # study Table 3 fixed speed (pinion), f_m = 2327 Hz
     wear_cycles: 0.0                  # N_s: mesh cycles of each pinion tooth (0 = healthy)
+
+    # ---- Dynamics: 24-DOF gear-rotor-bearing model (SPEC section 5) ---------------------------
+    # Not in the study; chosen here, with the reason next to each value. Shaft radius = gear bore
+    # radius (pinion_bore_radius_mm, wheel_bore_radius_mm): plain solid steel shafts.
+    # Span from each bearing's load centre to the gear's mid-face (bearings 1, 2 on the pinion
+    # shaft, 3, 4 on the wheel shaft): half the 25 mm face + a 17-20 mm bearing width + spacer.
+    bearing1_to_pinion_mm: 40.0       # straddle mounting, symmetric: 12.5 + 17.25 (30206 width) + ~10 spacer
+    bearing2_to_pinion_mm: 40.0       # symmetric with bearing 1
+    bearing3_to_wheel_mm: 45.0        # 12.5 + 23.75 (30212 width) + ~9 spacer
+    bearing4_to_wheel_mm: 45.0        # symmetric with bearing 3
+    # Tapered roller bearings, back-to-back (O) pair on each shaft. Dimensions of the ISO 355
+    # 302-series sizes that fit the shafts (30206 for d = 30 mm, 30212 for d = 60 mm), rounded
+    # catalogue-order values, not one maker's data. Contact angle from the catalogue factor
+    # e = 1.5 tan(alpha): e = 0.37 -> 13.9 deg, e = 0.40 -> 14.9 deg.
+    pinion_bearing_rollers: 15        # 30206-size roller set
+    wheel_bearing_rollers: 17         # 30212-size roller set
+    pinion_bearing_contact_angle_deg: 14.0
+    wheel_bearing_contact_angle_deg: 15.0
+    pinion_bearing_roller_length_mm: 12.0    # effective (straight) roller length l_e, 30206 size
+    wheel_bearing_roller_length_mm: 17.0     # 30212 size
+    pinion_bearing_roller_diameter_mm: 7.5   # mean roller diameter, 30206 size (sets the cage speed)
+    wheel_bearing_roller_diameter_mm: 13.0   # 30212 size
+    pinion_bearing_pitch_radius_mm: 23.0     # (d + D)/4 = (30 + 62)/4
+    wheel_bearing_pitch_radius_mm: 42.5      # (60 + 110)/4
+    # Negative = preload (the usual adjustment of a tapered-roller pair in a gearbox); 2 um keeps
+    # every roller loaded at rest, so the bearings have stiffness without a gravity load.
+    pinion_bearing_clearance_um: -2.0
+    wheel_bearing_clearance_um: -2.0
+    # Bearing node: inner ring + roller set (about 2/3 of a 30206 / 30212 at 0.31 / 0.90 kg); the
+    # shaft segments add half their mass to each node (computed, not here).
+    pinion_bearing_node_mass_kg: 0.2
+    wheel_bearing_node_mass_kg: 0.6
+    # Damping ratios: c = 2 zeta sqrt(k m_e) per connection (k: mean / reference stiffness).
+    mesh_damping_ratio: 0.07          # mid of the 0.03-0.17 range measured for spur/helical meshes (Kahraman & Singh 1991 use 0.07)
+    shaft_damping_ratio: 0.02         # steel shaft structural damping, 1-3 %
+    bearing_damping_ratio: 0.05       # oil-film + housing damping of rolling bearings, 2-8 % in rotor-bearing models
+    # Backlash: normal backlash 60 um (DIN 3967 cd25-class fit for m_n = 2, a = 74.5 mm), half-width
+    backlash_half_width_um: 30.0
+    # First harmonic of the static (manufacturing) transmission error e(t) = e_a sin(2 pi phi):
+    # ISO 1328 grade 6 single-flank tooth-to-tooth error for m_n = 2, d ~ 50 mm is ~ 4-5 um
+    # peak-to-peak; amplitude 2 um.
+    static_te_amplitude_um: 2.0
+    # Speed regulation of the load: time constant of the rigid-body (torsional) mode; long compared
+    # with a shaft revolution (10 ms at 5818 rpm), far below the mesh frequency.
+    speed_regulation_time_constant_s: 0.05
+    # RK4 step: T_m / steps_per_mesh_period at speed_rpm (h = 3.36 us at 5818 rpm); the stiffest
+    # mode (axial bearing nodes, ~19 kHz) has omega h ~ 0.4. Convergence: tests/dynamics.rs.
+    steps_per_mesh_period: 128

@@ -53,6 +53,31 @@ pub struct RawParams {
     pub mesh_table_points: u32,
     pub speed_rpm: f64,
     pub wear_cycles: f64,
+    pub bearing1_to_pinion_mm: f64,
+    pub bearing2_to_pinion_mm: f64,
+    pub bearing3_to_wheel_mm: f64,
+    pub bearing4_to_wheel_mm: f64,
+    pub pinion_bearing_rollers: u32,
+    pub wheel_bearing_rollers: u32,
+    pub pinion_bearing_contact_angle_deg: f64,
+    pub wheel_bearing_contact_angle_deg: f64,
+    pub pinion_bearing_roller_length_mm: f64,
+    pub wheel_bearing_roller_length_mm: f64,
+    pub pinion_bearing_roller_diameter_mm: f64,
+    pub wheel_bearing_roller_diameter_mm: f64,
+    pub pinion_bearing_pitch_radius_mm: f64,
+    pub wheel_bearing_pitch_radius_mm: f64,
+    pub pinion_bearing_clearance_um: f64,
+    pub wheel_bearing_clearance_um: f64,
+    pub pinion_bearing_node_mass_kg: f64,
+    pub wheel_bearing_node_mass_kg: f64,
+    pub mesh_damping_ratio: f64,
+    pub shaft_damping_ratio: f64,
+    pub bearing_damping_ratio: f64,
+    pub backlash_half_width_um: f64,
+    pub static_te_amplitude_um: f64,
+    pub speed_regulation_time_constant_s: f64,
+    pub steps_per_mesh_period: u32,
 }
 
 /// Gear pair macro-geometry (SI).
@@ -142,6 +167,49 @@ pub struct Operating {
     pub wear_cycles: f64,
 }
 
+/// One tapered roller bearing size (SI). Bearings 1, 2 (pinion shaft) share one size, 3, 4
+/// (wheel shaft) the other.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BearingParams {
+    /// Number of rollers Z.
+    pub rollers: usize,
+    /// Contact angle α_e (outer raceway), rad.
+    pub contact_angle: f64,
+    /// Effective roller length l_e, m.
+    pub roller_length: f64,
+    /// Mean roller diameter D, m (cage speed).
+    pub roller_diameter: f64,
+    /// Pitch radius d_m / 2, m.
+    pub pitch_radius: f64,
+    /// Clearance along the roller normal, m; negative = preload.
+    pub clearance: f64,
+    /// Mass of the bearing node (inner ring + rollers) before the shaft share, kg.
+    pub node_mass: f64,
+}
+
+/// Parameters of the 24-DOF gear–rotor–bearing model (SPEC §5), SI.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DynamicsParams {
+    /// Bearing-to-gear spans [b1→pinion, b2→pinion, b3→wheel, b4→wheel], m.
+    pub spans: [f64; 4],
+    /// Bearing sizes: [pinion shaft (bearings 1, 2), wheel shaft (bearings 3, 4)].
+    pub bearings: [BearingParams; 2],
+    /// Mesh damping ratio ζ_m, dimensionless.
+    pub mesh_damping_ratio: f64,
+    /// Shaft damping ratio ζ_s, dimensionless.
+    pub shaft_damping_ratio: f64,
+    /// Bearing (support) damping ratio ζ_b, dimensionless.
+    pub bearing_damping_ratio: f64,
+    /// Backlash half-width b_h, m (along the normal line of action).
+    pub backlash_half_width: f64,
+    /// Static transmission error amplitude e_a, m (e(t) = e_a sin 2πφ).
+    pub static_te_amplitude: f64,
+    /// Time constant of the load's speed regulation τ_reg, s.
+    pub speed_regulation_time_constant: f64,
+    /// RK4 steps per mesh period at the parameters' speed.
+    pub steps_per_mesh_period: u32,
+}
+
 /// Validated parameters, all SI.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Params {
@@ -151,6 +219,7 @@ pub struct Params {
     pub friction: FrictionParams,
     pub mesh: MeshDiscretisation,
     pub operating: Operating,
+    pub dynamics: DynamicsParams,
 }
 
 /// rpm → rad/s.
@@ -358,6 +427,134 @@ impl RawParams {
             )?),
             wear_cycles: c.range("wear_cycles", self.wear_cycles, 0.0, true, 1e13, true)?,
         };
+        let mm = 1e-3;
+        let bearing = |prefix: &str,
+                       rollers: u32,
+                       angle: f64,
+                       length: f64,
+                       diameter: f64,
+                       pitch: f64,
+                       clearance: f64,
+                       mass: f64|
+         -> Result<BearingParams, ConfigError> {
+            let key = |name: &str| format!("{prefix}_bearing_{name}");
+            let b = BearingParams {
+                rollers: c.count(&key("rollers"), rollers, 6, 60)? as usize,
+                contact_angle: c.range(&key("contact_angle_deg"), angle, 5.0, true, 35.0, true)?
+                    * deg,
+                roller_length: c.range(&key("roller_length_mm"), length, 1.0, true, 200.0, true)?
+                    * mm,
+                roller_diameter: c.range(
+                    &key("roller_diameter_mm"),
+                    diameter,
+                    1.0,
+                    true,
+                    100.0,
+                    true,
+                )? * mm,
+                pitch_radius: c.range(&key("pitch_radius_mm"), pitch, 5.0, true, 1000.0, true)?
+                    * mm,
+                clearance: c.range(&key("clearance_um"), clearance, -50.0, true, 200.0, true)?
+                    * 1e-6,
+                node_mass: c.range(&key("node_mass_kg"), mass, 0.01, true, 100.0, true)?,
+            };
+            if b.roller_diameter >= b.pitch_radius {
+                return Err(ConfigError::Geometry {
+                    source_name: c.source(&key("roller_diameter_mm")),
+                    keys: format!("{}, {}", key("roller_diameter_mm"), key("pitch_radius_mm")),
+                    reason: format!(
+                        "roller diameter {} mm must be below the pitch radius {} mm",
+                        diameter, pitch
+                    ),
+                });
+            }
+            Ok(b)
+        };
+        let span = |key: &str, v: f64| c.range(key, v, 5.0, true, 2000.0, true).map(|v| v * mm);
+        let dynamics = DynamicsParams {
+            spans: [
+                span("bearing1_to_pinion_mm", self.bearing1_to_pinion_mm)?,
+                span("bearing2_to_pinion_mm", self.bearing2_to_pinion_mm)?,
+                span("bearing3_to_wheel_mm", self.bearing3_to_wheel_mm)?,
+                span("bearing4_to_wheel_mm", self.bearing4_to_wheel_mm)?,
+            ],
+            bearings: [
+                bearing(
+                    "pinion",
+                    self.pinion_bearing_rollers,
+                    self.pinion_bearing_contact_angle_deg,
+                    self.pinion_bearing_roller_length_mm,
+                    self.pinion_bearing_roller_diameter_mm,
+                    self.pinion_bearing_pitch_radius_mm,
+                    self.pinion_bearing_clearance_um,
+                    self.pinion_bearing_node_mass_kg,
+                )?,
+                bearing(
+                    "wheel",
+                    self.wheel_bearing_rollers,
+                    self.wheel_bearing_contact_angle_deg,
+                    self.wheel_bearing_roller_length_mm,
+                    self.wheel_bearing_roller_diameter_mm,
+                    self.wheel_bearing_pitch_radius_mm,
+                    self.wheel_bearing_clearance_um,
+                    self.wheel_bearing_node_mass_kg,
+                )?,
+            ],
+            mesh_damping_ratio: c.range(
+                "mesh_damping_ratio",
+                self.mesh_damping_ratio,
+                0.0,
+                true,
+                1.0,
+                true,
+            )?,
+            shaft_damping_ratio: c.range(
+                "shaft_damping_ratio",
+                self.shaft_damping_ratio,
+                0.0,
+                true,
+                1.0,
+                true,
+            )?,
+            bearing_damping_ratio: c.range(
+                "bearing_damping_ratio",
+                self.bearing_damping_ratio,
+                0.0,
+                true,
+                1.0,
+                true,
+            )?,
+            backlash_half_width: c.range(
+                "backlash_half_width_um",
+                self.backlash_half_width_um,
+                0.0,
+                true,
+                1000.0,
+                true,
+            )? * 1e-6,
+            static_te_amplitude: c.range(
+                "static_te_amplitude_um",
+                self.static_te_amplitude_um,
+                0.0,
+                true,
+                100.0,
+                true,
+            )? * 1e-6,
+            speed_regulation_time_constant: c.range(
+                "speed_regulation_time_constant_s",
+                self.speed_regulation_time_constant_s,
+                1e-4,
+                true,
+                100.0,
+                true,
+            )?,
+            steps_per_mesh_period: c.count(
+                "steps_per_mesh_period",
+                self.steps_per_mesh_period,
+                8,
+                100_000,
+            )?,
+        };
         let params = Params {
             gear,
             material,
@@ -365,6 +562,7 @@ impl RawParams {
             friction,
             mesh,
             operating,
+            dynamics,
         };
         crate::gear::geometry::GearGeometry::new(&params.gear).map_err(|e| {
             ConfigError::Geometry {
@@ -617,6 +815,29 @@ mod tests {
         assert_eq!(p.gear.z1, 24);
         assert!((p.gear.normal_module - 2e-3).abs() < 1e-15);
         assert!((p.operating.pinion_speed - 5818.0 * 2.0 * PI / 60.0).abs() < 1e-9);
+        assert_eq!(p.dynamics.bearings[0].rollers, 15);
+        assert_eq!(p.dynamics.bearings[1].rollers, 17);
+        assert!((p.dynamics.bearings[0].clearance + 2e-6).abs() < 1e-18);
+        assert!((p.dynamics.spans[2] - 0.045).abs() < 1e-15);
+    }
+
+    #[test]
+    fn dynamics_errors_name_the_key() {
+        let e = load(None, &["pinion_bearing_rollers=2".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("pinion_bearing_rollers") && e.contains("[6, 60]"),
+            "{e}"
+        );
+        let e = load(None, &["mesh_damping_ratio=-0.1".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("mesh_damping_ratio"), "{e}");
+        let e = load(None, &["steps_per_mesh_period=4".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("steps_per_mesh_period"), "{e}");
     }
 
     #[test]
@@ -689,6 +910,19 @@ mod tests {
             .to_string();
         assert!(
             e.contains("impossible geometry") && e.contains("undercut"),
+            "{e}"
+        );
+        let e = load(
+            None,
+            &[
+                "wheel_bearing_roller_diameter_mm=50".into(),
+                "wheel_bearing_pitch_radius_mm=40".into(),
+            ],
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("impossible geometry") && e.contains("wheel_bearing_roller_diameter_mm"),
             "{e}"
         );
         let e = load(None, &["dedendum_coefficient=1.0".into()])

@@ -53,3 +53,30 @@ pub enum ConfigError {
         reason: String,
     },
 }
+
+/// A simulation that cannot go on.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum DynamicsError {
+    /// The state became NaN or infinite; the simulation keeps the last finite state.
+    #[error("non-finite {quantity} of DOF {dof} ({value}) at t = {time} s")]
+    NonFinite {
+        /// Time at the end of the failed step, s.
+        time: f64,
+        /// Name of the first offending DOF (see `dynamics::Dof`).
+        dof: &'static str,
+        /// `"displacement"` or `"velocity"`.
+        quantity: &'static str,
+        /// The offending value.
+        value: f64,
+    },
+    /// A speed command that is not a finite positive number.
+    #[error("invalid speed command: {name} = {value} ({reason})")]
+    InvalidCommand {
+        /// Which argument.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// Why.
+        reason: &'static str,
+    },
+}

@@ -1,3 +1,12 @@
-//! Gear–rotor–bearing dynamics (pure): the model, its bearings and the RK4 stepper.
+//! Gear–rotor–bearing dynamics (pure): the 24 DOFs, the tapered roller bearings, the model,
+//! the RK4 stepper and the simulation driver.
 
+pub mod bearing;
+pub mod dof;
+pub mod model;
 pub mod rk4;
+pub mod simulator;
+
+pub use dof::{Dof, N_DOF, N_STATE};
+pub use model::{GearboxModel, MeshState, ModelAt, StepKinematics, Switches};
+pub use simulator::Simulation;

@@ -40,6 +40,7 @@ impl<const N: usize> Rk4<N> {
 
     /// Advances `y` from `t` to `t + h` in place.
     #[inline]
+    #[allow(clippy::needless_range_loop)] // four arrays indexed together read clearest by index
     pub fn step<S: OdeSystem<N> + ?Sized>(&mut self, sys: &S, t: f64, y: &mut [f64; N], h: f64) {
         let h2 = 0.5 * h;
         sys.rhs(t, y, &mut self.k1);

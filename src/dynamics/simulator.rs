@@ -1,0 +1,336 @@
+//! The simulation driver: model + mesh tables + RK4 + state + time + mesh phase + cage angles.
+//!
+//! The caller drives the loop ([`Simulation::advance`]) and reads what it needs between steps;
+//! nothing allocates while stepping. Between steps the caller may swap in mesh tables of
+//! another wear level ([`Simulation::set_tables`]) and command a new speed with a ramp rate
+//! ([`Simulation::set_speed_target`]).
+//!
+//! # Speed and phase
+//! The commanded pinion speed ω₁ moves toward its target at the ramp rate; within one RK4
+//! step the commanded acceleration is constant, a = clamp((ω_target − ω₁)/h, ±rate), so ω₁
+//! is linear in time inside the step and lands exactly on the target. The mesh phase is the
+//! integral of z₁ω₁/2π and the cage angles the integrals of their cage speeds, both exact for
+//! a linear speed ([`StepKinematics`]). The mesh phase is kept wrapped in [0, 1) and the cage
+//! rotations advanced by a rotation recurrence (one `sin_cos` of the small step angle per
+//! shaft and stage, renormalised every step). The friction columns of the tables are
+//! re-evaluated ([`MeshTables::set_speed`]) between steps when the speed has moved by more
+//! than 0.5 %.
+
+use std::f64::consts::PI;
+
+use super::dof::{Dof, N_DOF, N_STATE};
+use super::model::{GearboxModel, MeshState, ModelAt, StepKinematics, Switches};
+use super::rk4::{OdeSystem, Rk4};
+use crate::config::Params;
+use crate::error::DynamicsError;
+use crate::gear::mesh::MeshTables;
+
+/// Relative speed change at which the friction columns are re-evaluated.
+const FRICTION_SPEED_TOLERANCE: f64 = 0.005;
+
+/// A running simulation of the 24-DOF model.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    model: GearboxModel,
+    tables: MeshTables,
+    k_mean: f64,
+    rk: Rk4<N_STATE>,
+    y: [f64; N_STATE],
+    steps: u64,
+    h: f64,
+    phase: f64,
+    omega: f64,
+    omega_target: f64,
+    ramp_rate: f64,
+    /// (cos, sin) of each shaft's cage angle.
+    cage: [(f64, f64); 2],
+}
+
+fn mean_k(tables: &MeshTables) -> f64 {
+    tables.k_m_stats().0
+}
+
+impl Simulation {
+    /// A simulation at the parameters' speed, with all effects on.
+    pub fn new(params: &Params, tables: MeshTables) -> Self {
+        Self::with_switches(params, tables, Switches::default())
+    }
+
+    /// A simulation with chosen effects. The step is T_m / `steps_per_mesh_period` at the
+    /// parameters' speed and stays fixed. The initial state is at rest in the nominal frame
+    /// with the pinion turned so that x_n = b_h + F_n / k̄_m (the static mesh deflection):
+    /// the lateral DOFs start at zero and settle within a few ms.
+    pub fn with_switches(params: &Params, tables: MeshTables, switches: Switches) -> Self {
+        let model = GearboxModel::new(params, switches);
+        let h = model.nominal_step();
+        let omega = model.nominal_speed;
+        let mut sim = Self {
+            k_mean: mean_k(&tables),
+            tables,
+            rk: Rk4::new(),
+            y: [0.0; N_STATE],
+            steps: 0,
+            h,
+            phase: 0.0,
+            omega,
+            omega_target: omega,
+            ramp_rate: f64::INFINITY,
+            cage: [(1.0, 0.0); 2],
+            model,
+        };
+        if (sim.tables.speed() - omega).abs() > FRICTION_SPEED_TOLERANCE * omega {
+            sim.tables.set_speed(omega);
+        }
+        sim.reset_to_static_guess();
+        sim
+    }
+
+    /// Puts the state at rest with the static mesh deflection in θ₁z (see [`Self::new`]).
+    pub fn reset_to_static_guess(&mut self) {
+        self.y = [0.0; N_STATE];
+        let m = &self.model;
+        let sw = m.switches;
+        let mut target = m.static_mesh_force() / self.k_mean;
+        if sw.backlash {
+            target += m.backlash;
+        }
+        let ms = m.mesh_state(&self.tables, self.k_mean, &self.y, self.phase, 0.0);
+        // x_n = R_b1 cos β_b θ₁z − e − e_wear.
+        target += ms.e + ms.e_wear;
+        self.y[Dof::G1RZ.pos()] = target / (m.gears[0].r_base * m.cos_bb);
+    }
+
+    /// The model constants.
+    pub fn model(&self) -> &GearboxModel {
+        &self.model
+    }
+
+    /// The mesh tables in use.
+    pub fn tables(&self) -> &MeshTables {
+        &self.tables
+    }
+
+    /// Swaps in mesh tables of another wear level (takes effect at the next step); returns the
+    /// old ones. The friction columns are brought to the current speed.
+    pub fn set_tables(&mut self, mut tables: MeshTables) -> MeshTables {
+        if (tables.speed() - self.omega).abs() > FRICTION_SPEED_TOLERANCE * self.omega {
+            tables.set_speed(self.omega);
+        }
+        self.k_mean = mean_k(&tables);
+        std::mem::replace(&mut self.tables, tables)
+    }
+
+    /// Commands the pinion speed `target` (rad/s, > 0) reached at `ramp_rate` (rad/s², > 0;
+    /// `f64::INFINITY` jumps within one step).
+    pub fn set_speed_target(&mut self, target: f64, ramp_rate: f64) -> Result<(), DynamicsError> {
+        if !(target.is_finite() && target > 0.0) {
+            return Err(DynamicsError::InvalidCommand {
+                name: "target",
+                value: target,
+                reason: "must be a finite positive speed in rad/s",
+            });
+        }
+        if ramp_rate.is_nan() || ramp_rate <= 0.0 {
+            return Err(DynamicsError::InvalidCommand {
+                name: "ramp_rate",
+                value: ramp_rate,
+                reason: "must be a positive rate in rad/s^2",
+            });
+        }
+        self.omega_target = target;
+        self.ramp_rate = ramp_rate;
+        Ok(())
+    }
+
+    /// The RK4 step h, s.
+    pub fn step_size(&self) -> f64 {
+        self.h
+    }
+
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.steps as f64 * self.h
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Commanded pinion speed ω₁, rad/s.
+    pub fn pinion_speed(&self) -> f64 {
+        self.omega
+    }
+
+    /// Actual pinion speed ω₁ + θ̇₁z, rad/s.
+    pub fn pinion_speed_actual(&self) -> f64 {
+        self.omega + self.y[Dof::G1RZ.vel()]
+    }
+
+    /// Mesh phase φ ∈ [0, 1), mesh periods.
+    pub fn mesh_phase(&self) -> f64 {
+        self.phase
+    }
+
+    /// Cage angles [pinion-shaft bearings, wheel-shaft bearings] in [−π, π], rad.
+    pub fn cage_angles(&self) -> [f64; 2] {
+        [
+            self.cage[0].1.atan2(self.cage[0].0),
+            self.cage[1].1.atan2(self.cage[1].0),
+        ]
+    }
+
+    /// The whole state: displacements then velocities ([`Dof::pos`], [`Dof::vel`]).
+    pub fn state(&self) -> &[f64; N_STATE] {
+        &self.y
+    }
+
+    /// Replaces the state (e.g. a perturbed start); not checked.
+    pub fn set_state(&mut self, y: [f64; N_STATE]) {
+        self.y = y;
+    }
+
+    /// Displacement of a DOF, m or rad.
+    pub fn displacement(&self, d: Dof) -> f64 {
+        self.y[d.pos()]
+    }
+
+    /// Velocity of a DOF, m/s or rad/s.
+    pub fn velocity(&self, d: Dof) -> f64 {
+        self.y[d.vel()]
+    }
+
+    fn kinematics(&self, accel: f64) -> StepKinematics {
+        let h = self.h;
+        let mut cage = [[(1.0, 0.0); 2]; 3];
+        for (s, rot0) in self.cage.iter().enumerate() {
+            let (c0, s0) = *rot0;
+            cage[0][s] = (c0, s0);
+            if self.model.switches.cage_rotation {
+                let kappa = self.model.cage_per_pinion_angle[s];
+                for (stage, tau) in [(1, 0.5 * h), (2, h)] {
+                    let d = kappa * tau * (self.omega + 0.5 * accel * tau);
+                    let (sd, cd) = d.sin_cos();
+                    cage[stage][s] = (c0 * cd - s0 * sd, s0 * cd + c0 * sd);
+                }
+            } else {
+                cage[1][s] = (c0, s0);
+                cage[2][s] = (c0, s0);
+            }
+        }
+        StepKinematics {
+            t0: self.time(),
+            h,
+            phase0: self.phase,
+            omega0: self.omega,
+            accel,
+            cage,
+            k_mean: self.k_mean,
+        }
+    }
+
+    fn view(&self, accel: f64) -> ModelAt<'_> {
+        ModelAt {
+            model: &self.model,
+            tables: &self.tables,
+            kin: self.kinematics(accel),
+        }
+    }
+
+    /// One RK4 step. On a non-finite result the state is left at the last finite one and the
+    /// error names the time and the first offending DOF.
+    pub fn step(&mut self) -> Result<(), DynamicsError> {
+        let h = self.h;
+        let accel = if self.omega == self.omega_target {
+            0.0
+        } else {
+            ((self.omega_target - self.omega) / h).clamp(-self.ramp_rate, self.ramp_rate)
+        };
+        let kin = self.kinematics(accel);
+        let sys = ModelAt {
+            model: &self.model,
+            tables: &self.tables,
+            kin,
+        };
+        let mut y = self.y;
+        self.rk.step(&sys, kin.t0, &mut y, h);
+        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
+            return Err(DynamicsError::NonFinite {
+                time: (self.steps + 1) as f64 * h,
+                dof: Dof::ALL[i % N_DOF].name(),
+                quantity: if i < N_DOF {
+                    "displacement"
+                } else {
+                    "velocity"
+                },
+                value: y[i],
+            });
+        }
+        self.y = y;
+        self.steps += 1;
+        let zf = self.model.z1 / (2.0 * PI);
+        self.phase += zf * h * (self.omega + 0.5 * accel * h);
+        self.phase -= self.phase.floor();
+        self.omega = if accel == 0.0 {
+            self.omega
+        } else if (self.omega_target - self.omega).abs() <= self.ramp_rate * h {
+            self.omega_target
+        } else {
+            self.omega + accel * h
+        };
+        for (s, rot) in self.cage.iter_mut().enumerate() {
+            let (c, sn) = kin.cage[2][s];
+            // Renormalise the recurrence (first-order Newton step toward |r| = 1).
+            let g = 1.5 - 0.5 * (c * c + sn * sn);
+            *rot = (c * g, sn * g);
+        }
+        if (self.tables.speed() - self.omega).abs() > FRICTION_SPEED_TOLERANCE * self.omega {
+            self.tables.set_speed(self.omega);
+        }
+        Ok(())
+    }
+
+    /// `n` steps; stops at the first error.
+    pub fn advance(&mut self, n: usize) -> Result<(), DynamicsError> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    /// Accelerations of all DOFs at the current state, m/s² or rad/s² (one RHS evaluation; in
+    /// the inertial sense: the nominal-frame acceleration plus the commanded ω̇ for θz).
+    pub fn accelerations(&self) -> [f64; N_DOF] {
+        let sys = self.view(0.0);
+        let mut dy = [0.0; N_STATE];
+        sys.rhs(self.time(), &self.y, &mut dy);
+        let mut a = [0.0; N_DOF];
+        a.copy_from_slice(&dy[N_DOF..]);
+        a
+    }
+
+    /// Acceleration of one DOF (one RHS evaluation; prefer [`Self::accelerations`] for many).
+    pub fn acceleration(&self, d: Dof) -> f64 {
+        self.accelerations()[d.pos()]
+    }
+
+    /// Mesh quantities at the current state: x_n, ẋ_n, F_m, k_m, e, e_wear.
+    pub fn mesh_state(&self) -> MeshState {
+        self.view(0.0).mesh_state(self.time(), &self.y)
+    }
+
+    /// Dynamic mesh displacement x_n, m.
+    pub fn mesh_displacement(&self) -> f64 {
+        self.mesh_state().x_n
+    }
+
+    /// Dynamic mesh force F_m, N.
+    pub fn mesh_force(&self) -> f64 {
+        self.mesh_state().force
+    }
+
+    /// Mean stiffness of the tables in use, N/m.
+    pub fn mean_mesh_stiffness(&self) -> f64 {
+        self.k_mean
+    }
+}
