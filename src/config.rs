@@ -439,7 +439,7 @@ impl RawParams {
          -> Result<BearingParams, ConfigError> {
             let key = |name: &str| format!("{prefix}_bearing_{name}");
             let b = BearingParams {
-                rollers: c.count(&key("rollers"), rollers, 6, 60)? as usize,
+                rollers: c.count(&key("rollers"), rollers, 6, 32)? as usize,
                 contact_angle: c.range(&key("contact_angle_deg"), angle, 5.0, true, 35.0, true)?
                     * deg,
                 roller_length: c.range(&key("roller_length_mm"), length, 1.0, true, 200.0, true)?
@@ -827,7 +827,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(
-            e.contains("pinion_bearing_rollers") && e.contains("[6, 60]"),
+            e.contains("pinion_bearing_rollers") && e.contains("[6, 32]"),
             "{e}"
         );
         let e = load(None, &["mesh_damping_ratio=-0.1".into()])

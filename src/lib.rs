@@ -11,7 +11,12 @@
 //! ## Module map (data flows one way)
 //! - [`config`]: raw parameters → validated SI [`config::Params`].
 //! - [`gear`]: geometry, wear, stiffness, friction, mesh tables (pure).
-//! - [`dynamics`]: the 24-DOF model and its fixed-step RK4 integrator (pure).
+//! - [`dynamics`]: the 24-DOF gear–rotor–bearing model (SPEC §5) and its driver (pure):
+//!   [`dynamics::dof`] (the DOF order: bearings 1–4 × (x, y, z), then pinion and wheel ×
+//!   (x, y, z, θx, θy, θz); state = 24 displacements + 24 velocities), [`dynamics::bearing`]
+//!   (tapered roller bearings roller by roller), [`dynamics::model`] (the equations of motion),
+//!   [`dynamics::rk4`] (fixed-step RK4), [`dynamics::simulator`] ([`dynamics::Simulation`]:
+//!   stepping, speed ramps, wear-table swaps, finiteness checks).
 
 pub mod config;
 pub mod dynamics;

@@ -4,14 +4,18 @@
 //! Roller i of a bearing sits at angle θ_i = θ_c + 2π i / Z, turning with the cage. Its
 //! deformation along the roller–raceway normal is
 //!
-//!     δ_i = δ_r,i cos α_e + s δ_a sin α_e − c,   δ_r,i = x cos θ_i + y sin θ_i,   δ_a = z,
+//! ```text
+//! δ_i = δ_r,i cos α_e + s δ_a sin α_e − c,   δ_r,i = x cos θ_i + y sin θ_i,   δ_a = z,
+//! ```
 //!
 //! with (x, y, z) the bearing node's displacement, α_e the contact angle, c the clearance
 //! (negative: preload) and s = ±1 the side the bearing locates the shaft on (bearings 1, 3:
 //! s = +1; 2, 4: s = −1: a back-to-back pair on each shaft takes thrust both ways). Only
 //! δ_i > 0 carries load, by the Hertzian line contact
 //!
-//!     Q_i = K δ_i^(10/9).
+//! ```text
+//! Q_i = K δ_i^(10/9).
+//! ```
 //!
 //! K follows from Palmgren's line-contact load–deflection relation for steel,
 //! δ = 3.84·10⁻⁵ Q^0.9 / l_e^0.8 (δ in mm, Q in N, l_e the effective roller length in mm) per
@@ -42,15 +46,15 @@ use std::f64::consts::PI;
 
 use crate::config::BearingParams;
 
-/// Most rollers of the four bearings together (4 × the 60-roller limit of the parameters).
-pub const MAX_ROLLERS: usize = 240;
+/// Most rollers of the four bearings together (4 × the 32-roller limit of the parameters).
+pub const MAX_ROLLERS: usize = 128;
 
 /// Palmgren's constant for two line contacts in series, mm·N^-0.9·mm^0.8.
 const PALMGREN_TWO_CONTACTS: f64 = 2.0 * 3.84e-5;
 
 #[inline(always)]
-fn fma(a: f64, b: f64, c: f64) -> f64 {
-    if cfg!(target_feature = "fma") {
+fn fma<const F: bool>(a: f64, b: f64, c: f64) -> f64 {
+    if F {
         a.mul_add(b, c)
     } else {
         a * b + c
@@ -60,14 +64,19 @@ fn fma(a: f64, b: f64, c: f64) -> f64 {
 /// x^(10/9) for x ≥ 0, branch-free, no library calls: x · 2^(log₂(x) / 9).
 ///
 /// log₂ by integer range reduction (exponent and mantissa from the bits, mantissa folded into
-/// [√½, √2)) and the atanh series ln m = 2 Σ s^(2k+1)/(2k+1), s = (m−1)/(m+1), to k = 9;
-/// 2^y by rounding with the 1.5·2⁵² trick, a degree-12 Taylor polynomial of e^(f ln 2) on
-/// |f| ≤ ½, and the exponent written into the bits. Maximum relative error against `powf`
-/// over 1e-12..1e-2 (the range of roller deflections in m and far beyond): below 1e-14
-/// (test `pow_matches_powf`). Zero gives zero; subnormal inputs lose relative accuracy (their
-/// result is below 1e-300 anyway).
+/// [√½, √2) by a select) and the atanh series ln m = 2 Σ s^(2k+1)/(2k+1), s = (m−1)/(m+1),
+/// to k = 6 (|s| ≤ 0.172); 2^y by rounding with the 1.5·2⁵² trick, a degree-11 Taylor
+/// polynomial of e^(f ln 2) on |f| ≤ ½ (Estrin's scheme, short dependency chains), and the
+/// exponent written into the bits. Maximum relative error against `powf` over 1e-12..1e-2
+/// (roller deflections in m, and far beyond): below 2e-13 (test `pow_matches_powf`). Zero
+/// gives zero; subnormal inputs lose relative accuracy (their result is below 1e-300 anyway).
 #[inline(always)]
 pub fn pow_10_9(x: f64) -> f64 {
+    pow_10_9_impl::<{ cfg!(target_feature = "fma") }>(x)
+}
+
+#[inline(always)]
+fn pow_10_9_impl<const F: bool>(x: f64) -> f64 {
     const MANT: u64 = 0x000F_FFFF_FFFF_FFFF;
     const ONE: u64 = 0x3FF0_0000_0000_0000;
     const TWO52: u64 = 0x4330_0000_0000_0000;
@@ -79,39 +88,63 @@ pub fn pow_10_9(x: f64) -> f64 {
     let m = if big { 0.5 * m } else { m };
     let e = if big { e + 1.0 } else { e };
     let s = (m - 1.0) / (m + 1.0);
-    let s2 = s * s;
-    let mut p = 1.0 / 19.0;
-    p = fma(p, s2, 1.0 / 17.0);
-    p = fma(p, s2, 1.0 / 15.0);
-    p = fma(p, s2, 1.0 / 13.0);
-    p = fma(p, s2, 1.0 / 11.0);
-    p = fma(p, s2, 1.0 / 9.0);
-    p = fma(p, s2, 1.0 / 7.0);
-    p = fma(p, s2, 1.0 / 5.0);
-    p = fma(p, s2, 1.0 / 3.0);
-    p = fma(p, s2, 1.0);
+    let u = s * s;
+    let u2 = u * u;
+    let u4 = u2 * u2;
+    let a = fma::<F>(u, 1.0 / 3.0, 1.0);
+    let b = fma::<F>(u, 1.0 / 7.0, 1.0 / 5.0);
+    let c = fma::<F>(u, 1.0 / 11.0, 1.0 / 9.0);
+    let c = fma::<F>(u2, 1.0 / 13.0, c);
+    let p = fma::<F>(u4, c, fma::<F>(u2, b, a));
     let ln_m = 2.0 * s * p;
-    let y = fma(ln_m, std::f64::consts::LOG2_E / 9.0, e * (1.0 / 9.0));
+    let y = fma::<F>(ln_m, std::f64::consts::LOG2_E / 9.0, e * (1.0 / 9.0));
     const ROUND: f64 = 6_755_399_441_055_744.0; // 1.5 · 2^52
     let r = y + ROUND;
     let n = r - ROUND;
     let g = (y - n) * std::f64::consts::LN_2;
-    // e^g, |g| ≤ ln2 / 2, Taylor to degree 12 (remainder < 2e-16).
-    let mut q = 1.0 / 479_001_600.0;
-    q = fma(q, g, 1.0 / 39_916_800.0);
-    q = fma(q, g, 1.0 / 3_628_800.0);
-    q = fma(q, g, 1.0 / 362_880.0);
-    q = fma(q, g, 1.0 / 40_320.0);
-    q = fma(q, g, 1.0 / 5_040.0);
-    q = fma(q, g, 1.0 / 720.0);
-    q = fma(q, g, 1.0 / 120.0);
-    q = fma(q, g, 1.0 / 24.0);
-    q = fma(q, g, 1.0 / 6.0);
-    q = fma(q, g, 0.5);
-    q = fma(q, g, 1.0);
-    q = fma(q, g, 1.0);
+    // e^g, |g| ≤ ln2 / 2, Taylor to degree 11 (remainder < 7e-15), Estrin.
+    let g2 = g * g;
+    let g4 = g2 * g2;
+    let p01 = 1.0 + g;
+    let p23 = fma::<F>(g, 1.0 / 6.0, 0.5);
+    let p45 = fma::<F>(g, 1.0 / 120.0, 1.0 / 24.0);
+    let p67 = fma::<F>(g, 1.0 / 5_040.0, 1.0 / 720.0);
+    let p89 = fma::<F>(g, 1.0 / 362_880.0, 1.0 / 40_320.0);
+    let p1011 = fma::<F>(g, 1.0 / 39_916_800.0, 1.0 / 3_628_800.0);
+    let p03 = fma::<F>(g2, p23, p01);
+    let p47 = fma::<F>(g2, p67, p45);
+    let p811 = fma::<F>(g2, p1011, p89);
+    let q = fma::<F>(g4, fma::<F>(g4, p811, p47), p03);
     let two_n = f64::from_bits(r.to_bits().wrapping_add(1023) << 52);
     x * q * two_n
+}
+
+/// `v[i] ← max(v[i], 0)^(10/9)` over a block, in one branch-free pass.
+#[inline(always)]
+fn pow_lanes_generic<const F: bool>(v: &mut [f64]) {
+    for x in v {
+        *x = pow_10_9_impl::<F>(x.max(0.0));
+    }
+}
+
+/// The same pass compiled for AVX2 + FMA (4 lanes, fused multiply–add).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn pow_lanes_avx2_fma(v: &mut [f64]) {
+    pow_lanes_generic::<true>(v)
+}
+
+/// Whether this CPU runs the AVX2 + FMA kernel (chosen at run time, not by a global
+/// `target-cpu` flag).
+fn has_avx2_fma() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
 }
 
 /// Palmgren line-contact constant K of one roller (both raceway contacts), N/m^(10/9), for an
@@ -155,6 +188,7 @@ pub struct BearingSet {
     cos_t: [f64; MAX_ROLLERS],
     sin_t: [f64; MAX_ROLLERS],
     n_pad: usize,
+    avx2_fma: bool,
 }
 
 /// Force of one bearing on its node, N, in whichever frame (x, y) was given.
@@ -195,6 +229,7 @@ impl BearingSet {
             cos_t,
             sin_t,
             n_pad: n_pad.min(MAX_ROLLERS),
+            avx2_fma: has_avx2_fma(),
         }
     }
 
@@ -218,14 +253,21 @@ impl BearingSet {
                 .iter_mut()
                 .zip(self.cos_t[r.clone()].iter().zip(&self.sin_t[r]))
             {
-                *di = fma(xc, c, fma(yc, s, za));
+                *di = xc * c + (yc * s + za);
             }
         }
         // Padding lanes stay 0 (never read by the reductions).
-        let mut p = [0.0; MAX_ROLLERS];
-        for (pi, &di) in p[..self.n_pad].iter_mut().zip(&d[..self.n_pad]) {
-            *pi = pow_10_9(di.max(0.0));
+        let lanes = &mut d[..self.n_pad];
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2_fma {
+            // SAFETY: the CPU supports AVX2 and FMA (checked at construction).
+            unsafe { pow_lanes_avx2_fma(lanes) };
+        } else {
+            pow_lanes_generic::<false>(lanes);
         }
+        #[cfg(not(target_arch = "x86_64"))]
+        pow_lanes_generic::<false>(lanes);
+        let p = &d;
         for (b, brg) in self.bearings.iter().enumerate() {
             let r = brg.offset..brg.offset + brg.rollers;
             let (pp, cc, ss) = (&p[r.clone()], &self.cos_t[r.clone()], &self.sin_t[r]);
@@ -235,14 +277,14 @@ impl BearingSet {
             let n4 = pp.len() / 4 * 4;
             for j in (0..n4).step_by(4) {
                 for l in 0..4 {
-                    ax[l] = fma(pp[j + l], cc[j + l], ax[l]);
-                    ay[l] = fma(pp[j + l], ss[j + l], ay[l]);
+                    ax[l] += pp[j + l] * cc[j + l];
+                    ay[l] += pp[j + l] * ss[j + l];
                     az[l] += pp[j + l];
                 }
             }
             for j in n4..pp.len() {
-                ax[0] = fma(pp[j], cc[j], ax[0]);
-                ay[0] = fma(pp[j], ss[j], ay[0]);
+                ax[0] += pp[j] * cc[j];
+                ay[0] += pp[j] * ss[j];
                 az[0] += pp[j];
             }
             let sx = (ax[0] + ax[1]) + (ax[2] + ax[3]);
@@ -322,7 +364,23 @@ mod tests {
             let r: f64 = x.powf(10.0 / 9.0);
             worst = worst.max(((pow_10_9(x) - r) / r).abs());
         }
-        assert!(worst < 1e-14, "max relative error {worst:e}");
+        assert!(worst < 2e-13, "max relative error {worst:e}");
+        // The lane kernel actually used (AVX2 + FMA where available) against powf too.
+        let mut v: Vec<f64> = (0..4096).map(|i| 1e-9 * (1.0 + i as f64)).collect();
+        let r: Vec<f64> = v.iter().map(|x| x.powf(10.0 / 9.0)).collect();
+        let set = BearingSet::new(&load(None, &[]).unwrap().dynamics.bearings);
+        #[cfg(target_arch = "x86_64")]
+        if set.avx2_fma {
+            unsafe { pow_lanes_avx2_fma(&mut v) };
+        } else {
+            pow_lanes_generic::<false>(&mut v);
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        pow_lanes_generic::<false>(&mut v);
+        for (a, b) in v.iter().zip(&r) {
+            assert!(((a - b) / b).abs() < 2e-13, "{a} vs {b}");
+        }
+        println!("pow_10_9: max relative error vs powf {worst:e}");
         assert_eq!(pow_10_9(0.0), 0.0);
     }
 

@@ -229,6 +229,12 @@ impl Simulation {
         }
     }
 
+    /// The ODE system at the current step (constant commanded speed), e.g. to evaluate the
+    /// right-hand side directly.
+    pub fn model_at(&self) -> ModelAt<'_> {
+        self.view(0.0)
+    }
+
     fn view(&self, accel: f64) -> ModelAt<'_> {
         ModelAt {
             model: &self.model,
