@@ -119,10 +119,73 @@ fn pow_10_9_impl<const F: bool>(x: f64) -> f64 {
     x * q * two_n
 }
 
-/// `v[i] ← max(v[i], 0)^(10/9)` over a block, in one branch-free pass.
+/// Lanes processed together by [`pow_lanes_generic`].
+const BLOCK: usize = 8;
+
+/// `v[i] ← max(v[i], 0)^(10/9)` over a block, in one branch-free pass. The same arithmetic as
+/// [`pow_10_9`], but written stage by stage over blocks of 8 lanes: each stage is a short loop
+/// the compiler turns into two independent vector operations, so the long dependency chain of
+/// one lane does not stall the scheduler (lane-at-a-time code ran latency-bound, ~4× slower).
 #[inline(always)]
 fn pow_lanes_generic<const F: bool>(v: &mut [f64]) {
-    for x in v {
+    const MANT: u64 = 0x000F_FFFF_FFFF_FFFF;
+    const ONE: u64 = 0x3FF0_0000_0000_0000;
+    const TWO52: u64 = 0x4330_0000_0000_0000;
+    const ROUND: f64 = 6_755_399_441_055_744.0;
+    let mut chunks = v.chunks_exact_mut(BLOCK);
+    for c in &mut chunks {
+        let mut x = [0.0; BLOCK];
+        let mut e = [0.0; BLOCK];
+        let mut m = [0.0; BLOCK];
+        for i in 0..BLOCK {
+            x[i] = c[i].max(0.0);
+            let bits = x[i].to_bits();
+            e[i] = f64::from_bits(TWO52 | (bits >> 52)) - (4_503_599_627_370_496.0 + 1023.0);
+            m[i] = f64::from_bits((bits & MANT) | ONE);
+        }
+        for i in 0..BLOCK {
+            let big = m[i] > std::f64::consts::SQRT_2;
+            m[i] = if big { 0.5 * m[i] } else { m[i] };
+            e[i] = if big { e[i] + 1.0 } else { e[i] };
+        }
+        let mut s = [0.0; BLOCK];
+        for i in 0..BLOCK {
+            s[i] = (m[i] - 1.0) / (m[i] + 1.0);
+        }
+        let mut y = [0.0; BLOCK];
+        for i in 0..BLOCK {
+            let u = s[i] * s[i];
+            let u2 = u * u;
+            let u4 = u2 * u2;
+            let a = fma::<F>(u, 1.0 / 3.0, 1.0);
+            let b = fma::<F>(u, 1.0 / 7.0, 1.0 / 5.0);
+            let cc = fma::<F>(u, 1.0 / 11.0, 1.0 / 9.0);
+            let cc = fma::<F>(u2, 1.0 / 13.0, cc);
+            let p = fma::<F>(u4, cc, fma::<F>(u2, b, a));
+            let ln_m = 2.0 * s[i] * p;
+            y[i] = fma::<F>(ln_m, std::f64::consts::LOG2_E / 9.0, e[i] * (1.0 / 9.0));
+        }
+        for i in 0..BLOCK {
+            let r = y[i] + ROUND;
+            let n = r - ROUND;
+            let g = (y[i] - n) * std::f64::consts::LN_2;
+            let g2 = g * g;
+            let g4 = g2 * g2;
+            let p01 = 1.0 + g;
+            let p23 = fma::<F>(g, 1.0 / 6.0, 0.5);
+            let p45 = fma::<F>(g, 1.0 / 120.0, 1.0 / 24.0);
+            let p67 = fma::<F>(g, 1.0 / 5_040.0, 1.0 / 720.0);
+            let p89 = fma::<F>(g, 1.0 / 362_880.0, 1.0 / 40_320.0);
+            let p1011 = fma::<F>(g, 1.0 / 39_916_800.0, 1.0 / 3_628_800.0);
+            let p03 = fma::<F>(g2, p23, p01);
+            let p47 = fma::<F>(g2, p67, p45);
+            let p811 = fma::<F>(g2, p1011, p89);
+            let q = fma::<F>(g4, fma::<F>(g4, p811, p47), p03);
+            let two_n = f64::from_bits(r.to_bits().wrapping_add(1023) << 52);
+            c[i] = x[i] * q * two_n;
+        }
+    }
+    for x in chunks.into_remainder() {
         *x = pow_10_9_impl::<F>(x.max(0.0));
     }
 }
