@@ -190,8 +190,9 @@ fn pow_lanes_generic<const F: bool>(v: &mut [f64]) {
     }
 }
 
-/// The same pass compiled for AVX2 + FMA (4 lanes, fused multiply–add).
-#[cfg(target_arch = "x86_64")]
+/// The same pass compiled for AVX2 + FMA (4 lanes, fused multiply–add); tests only (the
+/// model reaches it through [`BearingSet::forces_avx2_fma`]).
+#[cfg(all(target_arch = "x86_64", test))]
 #[target_feature(enable = "avx2,fma")]
 fn pow_lanes_avx2_fma(v: &mut [f64]) {
     pow_lanes_generic::<true>(v)
@@ -306,6 +307,33 @@ impl BearingSet {
     /// N. No allocation, no trigonometry.
     #[inline]
     pub fn forces(&self, cage: &[[f64; 3]; 4], out: &mut [Force3; 4]) {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2_fma {
+            // SAFETY: the CPU supports AVX2 and FMA (checked at construction).
+            unsafe { self.forces_avx2_fma(cage, out) };
+            return;
+        }
+        self.forces_impl::<false>(cage, out);
+    }
+
+    /// Whether the AVX2 + FMA kernels are in use on this CPU.
+    pub fn uses_avx2_fma(&self) -> bool {
+        self.avx2_fma
+    }
+
+    /// [`Self::forces`] compiled for AVX2 + FMA; callers that are themselves compiled with
+    /// these features (the model's right-hand side) call it directly so that it inlines.
+    ///
+    /// # Safety
+    /// Only call it where the CPU has AVX2 and FMA ([`Self::uses_avx2_fma`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn forces_avx2_fma(&self, cage: &[[f64; 3]; 4], out: &mut [Force3; 4]) {
+        self.forces_impl::<true>(cage, out);
+    }
+
+    #[inline(always)]
+    fn forces_impl<const F: bool>(&self, cage: &[[f64; 3]; 4], out: &mut [Force3; 4]) {
         let mut d = [0.0; MAX_ROLLERS];
         for (b, brg) in self.bearings.iter().enumerate() {
             let [x, y, z] = cage[b];
@@ -320,16 +348,7 @@ impl BearingSet {
             }
         }
         // Padding lanes stay 0 (never read by the reductions).
-        let lanes = &mut d[..self.n_pad];
-        #[cfg(target_arch = "x86_64")]
-        if self.avx2_fma {
-            // SAFETY: the CPU supports AVX2 and FMA (checked at construction).
-            unsafe { pow_lanes_avx2_fma(lanes) };
-        } else {
-            pow_lanes_generic::<false>(lanes);
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        pow_lanes_generic::<false>(lanes);
+        pow_lanes_generic::<F>(&mut d[..self.n_pad]);
         let p = &d;
         for (b, brg) in self.bearings.iter().enumerate() {
             let r = brg.offset..brg.offset + brg.rollers;

@@ -515,7 +515,39 @@ impl ModelAt<'_> {
 }
 
 impl OdeSystem<N_STATE> for ModelAt<'_> {
+    /// The equations of motion. On x86-64 CPUs with AVX2 + FMA (detected at run time) the
+    /// whole evaluation runs in a copy compiled for those features; elsewhere in the portable
+    /// one. The two differ only in the fused multiply–adds of the roller x^(10/9).
+    #[inline]
     fn rhs(&self, t: f64, y: &[f64; N_STATE], dy: &mut [f64; N_STATE]) {
+        #[cfg(target_arch = "x86_64")]
+        if self.model.bearings.uses_avx2_fma() {
+            // SAFETY: the CPU supports AVX2 and FMA (checked when the bearings were built).
+            unsafe { self.rhs_avx2_fma(t, y, dy) };
+            return;
+        }
+        self.rhs_impl(t, y, dy, |cage, out| self.model.bearings.forces(cage, out));
+    }
+}
+
+impl ModelAt<'_> {
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn rhs_avx2_fma(&self, t: f64, y: &[f64; N_STATE], dy: &mut [f64; N_STATE]) {
+        // The closure inherits this function's target features.
+        self.rhs_impl(t, y, dy, |cage, out| {
+            self.model.bearings.forces_avx2_fma(cage, out)
+        });
+    }
+
+    #[inline(always)]
+    fn rhs_impl(
+        &self,
+        t: f64,
+        y: &[f64; N_STATE],
+        dy: &mut [f64; N_STATE],
+        bearing_forces: impl Fn(&[[f64; 3]; 4], &mut [Force3; 4]),
+    ) {
         let m = self.model;
         let kin = &self.kin;
         let sw = &m.switches;
@@ -587,7 +619,7 @@ impl OdeSystem<N_STATE> for ModelAt<'_> {
             ];
         }
         let mut fb: [Force3; 4] = [[0.0; 3]; 4];
-        m.bearings.forces(&cage, &mut fb);
+        bearing_forces(&cage, &mut fb);
         for (bj, f) in fb.iter().enumerate() {
             let (co, si) = rot[bj / 2];
             let o = Dof::bearing_x(bj);
