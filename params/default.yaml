@@ -100,8 +100,9 @@ gearbox_sim:
     # ISO 1328 grade 6 single-flank tooth-to-tooth error for m_n = 2, d ~ 50 mm is ~ 4-5 um
     # peak-to-peak; amplitude 2 um.
     static_te_amplitude_um: 2.0
-    # Speed regulation of the load: time constant of the rigid-body (torsional) mode; long compared
-    # with a shaft revolution (10 ms at 5818 rpm), far below the mesh frequency.
+    # Speed regulation of the load (PI on speed): time constant of the critically damped
+    # rigid-body (torsional) mode; long compared with a shaft revolution (10 ms at 5818 rpm),
+    # far below every elastic mode and the mesh frequency.
     speed_regulation_time_constant_s: 0.05
     # RK4 step: T_m / steps_per_mesh_period at speed_rpm (h = 3.36 us at 5818 rpm); the stiffest
     # mode (axial bearing nodes, ~19 kHz) has omega h ~ 0.4. Convergence: tests/dynamics.rs.

@@ -198,7 +198,9 @@ fn static_deflection_matches_closed_form() {
 #[test]
 fn halving_the_step_changes_the_mesh_displacement_little() {
     // Reference: the same run at h and h/2 (RK4 error O(h⁴)): RMS difference of x_n over
-    // 5 ms against the RMS of its fluctuation.
+    // 5 ms against the RMS of its fluctuation (measured at the default T_m/128: 8.4e-3;
+    // T_m/256 vs T_m/512: 1.1e-3, an observed order ≈ 3, limited by the kinks of the
+    // linearly interpolated mesh tables).
     let run = |steps: &str, every: usize| {
         let p = load(None, &[format!("steps_per_mesh_period={steps}")]).unwrap();
         let mut sim = Simulation::new(&p, tables(false));
@@ -266,4 +268,45 @@ fn speed_ramp_reaches_target_and_phase_integrates_speed() {
     assert!(d < 1e-6, "phase {} vs {expect}", sim.mesh_phase());
     assert!(sim.set_speed_target(-1.0, 1.0).is_err());
     assert!(sim.set_speed_target(1.0, 0.0).is_err());
+}
+
+#[test]
+#[ignore = "prints a summary of the default scenario; run with --ignored --nocapture"]
+fn default_scenario_summary() {
+    // Not an assertion: the figures of the default scenario (5818 rpm) for the report.
+    for worn in [false, true] {
+        let p = params();
+        let mut sim = Simulation::new(&p, tables(worn));
+        let per_ms = (1e-3 / sim.step_size()) as usize;
+        sim.advance(100 * per_ms).unwrap();
+        let (mut xmin, mut xmax) = (f64::INFINITY, f64::NEG_INFINITY);
+        let (mut ymin, mut ymax) = (f64::INFINITY, f64::NEG_INFINITY);
+        let (mut fmin, mut fmax) = (f64::INFINITY, f64::NEG_INFINITY);
+        let mut amax: f64 = 0.0;
+        for _ in 0..20 * per_ms {
+            sim.step().unwrap();
+            let ms = sim.mesh_state();
+            xmin = xmin.min(ms.x_n);
+            xmax = xmax.max(ms.x_n);
+            fmin = fmin.min(ms.force);
+            fmax = fmax.max(ms.force);
+            let y = sim.displacement(Dof::G1Y);
+            ymin = ymin.min(y);
+            ymax = ymax.max(y);
+            amax = amax.max(sim.acceleration(Dof::B1Y).abs());
+        }
+        println!(
+            "wear {}: x_n {:.3}..{:.3} um, F_m {:.0}..{:.0} N (F_n {:.0}), pinion y p-p {:.3} um, \
+             |a B1Y| max {:.0} m/s^2, speed error {:.2e} rad/s",
+            if worn { "3e8" } else { "0" },
+            xmin * 1e6,
+            xmax * 1e6,
+            fmin,
+            fmax,
+            sim.model().static_mesh_force(),
+            (ymax - ymin) * 1e6,
+            amax,
+            sim.pinion_speed_actual() - sim.pinion_speed()
+        );
+    }
 }

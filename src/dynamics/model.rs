@@ -30,12 +30,17 @@
 //!
 //! **Torques and the rigid mode.** θz of each gear is the vibration angle about the nominal
 //! rotation Θ₁(t) = ∫ω₁ dt, Θ₂ = (z₁/z₂) Θ₁ (ω₁ the commanded pinion speed). The pinion gets
-//! the input torque T₁ = `load_torque_nm`, the wheel the load torque T₂ = T₁ z₂/z₁ plus a
-//! velocity-proportional speed regulation c_reg θ̇₂z, c_reg = I_eq / τ_reg with
-//! I_eq = I₂ + I₁ (z₂/z₁)²: the rigid-body rotation of the pair does not enter x_n and would
-//! otherwise drift; the regulator makes it decay with time constant τ_reg (50 ms), far below
-//! every elastic mode. In the accelerating nominal frame each gear also gets −I ω̇ (ω̇ the
-//! commanded acceleration, constant within an RK4 step).
+//! the input torque T₁ = `load_torque_nm`; the wheel the load torque T₂ = T₁ z₂/z₁ plus a
+//! speed regulation c_reg θ̇₂z + k_reg θ₂z (a PI speed controller of the load, written on the
+//! angle error): the rigid-body rotation of the pair does not enter x_n and would otherwise
+//! drift, and with friction and damping losses a purely velocity-proportional regulation
+//! leaves a permanent speed lag (measured: −148 rad/s at 5818 rpm with τ_reg = 50 ms), which
+//! would make the nominal mesh phase differ from the real tooth position. With
+//! k_reg = I_eq/τ_reg², c_reg = 2 I_eq/τ_reg, I_eq = I₂ + I₁ (z₂/z₁)², the rigid mode is
+//! critically damped with time constant τ_reg (50 ms, far below every elastic mode), the mean
+//! speed error vanishes and the losses are carried by a constant angle offset of the wheel, so
+//! the table phase is the tooth position up to a constant. In the accelerating nominal frame
+//! each gear also gets −I ω̇ (ω̇ the commanded acceleration, constant within an RK4 step).
 //!
 //! **Bearings** ([`super::bearing`]): each node is held to the housing by its roller contacts,
 //! evaluated in the cage frame, plus a support damping 2ζ_b √(k_r m_b) (k_r at 5 µm roller
@@ -168,8 +173,10 @@ pub struct GearboxModel {
     pub torque_in: f64,
     /// Nominal load torque T₂ = T₁ z₂/z₁ on the wheel, N·m.
     pub torque_load: f64,
-    /// Speed regulation coefficient c_reg, N·m·s/rad.
+    /// Speed regulation, velocity term c_reg, N·m·s/rad.
     pub c_reg: f64,
+    /// Speed regulation, angle term k_reg, N·m/rad.
+    pub k_reg: f64,
     /// Backlash half-width b_h, m.
     pub backlash: f64,
     /// Static TE amplitude e_a, m.
@@ -339,7 +346,12 @@ impl GearboxModel {
             torque_in,
             torque_load: torque_in / ratio,
             c_reg: if switches.speed_regulation {
-                i_eq / d.speed_regulation_time_constant
+                2.0 * i_eq / d.speed_regulation_time_constant
+            } else {
+                0.0
+            },
+            k_reg: if switches.speed_regulation {
+                i_eq / d.speed_regulation_time_constant.powi(2)
             } else {
                 0.0
             },
@@ -579,7 +591,8 @@ impl ModelAt<'_> {
         }
         // --- torques ---
         q[Dof::G1RZ.pos()] += m.torque_in;
-        q[Dof::G2RZ.pos()] -= m.torque_load + m.c_reg * y[Dof::G2RZ.vel()];
+        q[Dof::G2RZ.pos()] -=
+            m.torque_load + m.c_reg * y[Dof::G2RZ.vel()] + m.k_reg * y[Dof::G2RZ.pos()];
         // --- shafts ---
         for (bj, s) in m.segments.iter().enumerate() {
             let og = Dof::gear_x(bj / 2);
