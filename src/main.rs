@@ -20,6 +20,12 @@ struct Cli {
 enum Command {
     /// Time-varying mesh stiffness, load sharing, wear and wear transmission error per wear level.
     Tvms(cli::tvms::TvmsArgs),
+    /// One fixed-speed run of the 24-DOF model: summary.json and figures (time series, phase
+    /// portrait, Poincaré section, spectrum, time–frequency map).
+    Simulate(cli::simulate::SimulateArgs),
+    /// Bifurcation sweep over speed for several wear levels (parallel): bifurcation.csv,
+    /// regimes.json, diagrams, Lyapunov exponents.
+    Sweep(cli::sweep::SweepArgs),
     /// Print the effective parameters (defaults, file and overrides applied) as a ROS 2 params file.
     Params(cli::ParamArgs),
 }
@@ -28,6 +34,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Tvms(args) => cli::tvms::run(&args),
+        Command::Simulate(args) => cli::simulate::run(&args),
+        Command::Sweep(args) => cli::sweep::run(&args),
         Command::Params(args) => cli::print_params(&args),
     };
     match result {

@@ -1,5 +1,7 @@
 //! Command implementations (the CLI edge: files, figures, terminal output).
 
+pub mod simulate;
+pub mod sweep;
 pub mod tvms;
 
 use std::path::PathBuf;
