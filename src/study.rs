@@ -17,7 +17,7 @@
 
 use serde::Serialize;
 
-use crate::analysis::classify::{classify, Classification, ClassifierSettings, Motion};
+use crate::analysis::classify::{classify_with_resolution, Classification, ClassifierSettings, Motion};
 use crate::analysis::spectrum::{SidebandReport, SidebandSearch, Spectrum, SpectrumAnalyzer, Window};
 use crate::analysis::AnalysisError;
 use crate::config::Params;
@@ -25,6 +25,14 @@ use crate::dynamics::dof::{Dof, N_DOF, N_STATE};
 use crate::dynamics::simulator::Simulation;
 use crate::error::DynamicsError;
 use crate::gear::mesh::MeshTables;
+
+/// Section resolution relative to the vibration amplitude: Poincaré points closer than 2 % of
+/// the trajectory's peak-to-peak range (in x_n and in ẋ_n) are one point. The rollers' cage
+/// frequencies are incommensurate with the mesh frequency, so the bearings' varying
+/// compliance spreads every mesh-periodic orbit into small closed curves; below this size the
+/// spread is read as that modulation, not as a different motion (and `section_spread` in the
+/// results shows it).
+pub const SECTION_RESOLUTION: f64 = 0.02;
 
 /// What a case failed on.
 #[derive(Debug, thiserror::Error)]
@@ -232,6 +240,9 @@ pub fn lyapunov_exponent(sim: &mut Simulation, periods: usize, d0: f64) -> Resul
 pub struct CaseAnalysis {
     /// Motion class with its evidence.
     pub classification: Classification,
+    /// Range of the Poincaré points over the range of the trajectory, per coordinate (x_n,
+    /// ẋ_n): how far the section is from a set of points.
+    pub section_spread: [f64; 2],
     /// Peak-to-peak of x_n over the record, m.
     pub peak_to_peak_displacement_m: f64,
     /// Sidebands around f_m in the x_n spectrum.
@@ -253,8 +264,12 @@ pub fn analyse(
     with_spectrum: bool,
 ) -> Result<CaseAnalysis, StudyError> {
     let lambda_t = lambda.map(|l| l * record.mesh_period);
-    let classification = classify(&record.section, lambda_t, &ClassifierSettings::default())?;
     let ptp = crate::gear::summary::peak_to_peak(record.x_n.iter().copied());
+    let ptp_v = crate::gear::summary::peak_to_peak(record.v_n.iter().copied());
+    let resolution = [SECTION_RESOLUTION * ptp, SECTION_RESOLUTION * ptp_v];
+    let classification = classify_with_resolution(&record.section, lambda_t, &ClassifierSettings::default(), resolution)?;
+    let size = &classification.attractor_size;
+    let section_spread = [size[0] / ptp.max(f64::MIN_POSITIVE), size[1] / ptp_v.max(f64::MIN_POSITIVE)];
     let (mut sidebands, mut spectrum, mut dominant) = (None, None, None);
     if with_spectrum {
         let mean = record.x_n.iter().sum::<f64>() / record.x_n.len() as f64;
@@ -267,6 +282,7 @@ pub fn analyse(
     }
     Ok(CaseAnalysis {
         classification,
+        section_spread,
         peak_to_peak_displacement_m: ptp,
         sidebands,
         spectrum,

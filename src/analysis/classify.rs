@@ -215,6 +215,21 @@ pub fn classify<const D: usize>(
     lambda_per_period: Option<f64>,
     s: &ClassifierSettings,
 ) -> Result<Classification, AnalysisError> {
+    classify_with_resolution(points, lambda_per_period, s, [0.0; D])
+}
+
+/// [`classify`] with a resolution floor per coordinate (in the points' units): two section
+/// points closer than `resolution[d]` in every coordinate count as the same point, whatever
+/// the attractor size. A model whose periodic forcing carries a weak incommensurate
+/// modulation (rolling-bearing cage frequencies under a mesh-periodic response) spreads a
+/// period-n orbit into n tiny closed curves; the caller states the size below which that
+/// spread is not a different motion (e.g. a fraction of the vibration amplitude).
+pub fn classify_with_resolution<const D: usize>(
+    points: &[[f64; D]],
+    lambda_per_period: Option<f64>,
+    s: &ClassifierSettings,
+    resolution: [f64; D],
+) -> Result<Classification, AnalysisError> {
     if s.max_period == 0 || s.max_period > MAX_PERIOD {
         return Err(AnalysisError::InvalidParameter {
             name: "max_period",
@@ -275,6 +290,7 @@ pub fn classify<const D: usize>(
     let tol: [f64; D] = std::array::from_fn(|d| {
         (s.rel_tol * size[d])
             .max(s.abs_tol * mag[d])
+            .max(resolution[d])
             .max(f64::MIN_POSITIVE)
     });
     let residual = |n: usize| -> f64 {
@@ -414,5 +430,28 @@ mod tests {
             ..s
         };
         assert!(classify(&[[0.0]; 40], None, &bad).is_err());
+    }
+
+    #[test]
+    fn resolution_floor_reads_a_weakly_modulated_orbit_as_its_period() {
+        // A period-2 orbit (branches ±1) carrying a 1 % modulation at an incommensurate
+        // frequency (golden ratio): without a floor it is not periodic; with a 2 % floor of the
+        // amplitude it is period-2; a 0.05 % floor does not (the golden rotation comes within
+        // 0.35 % of a repeat after 8 periods, so the floor must be finer than that).
+        let g = (5f64.sqrt() - 1.0) / 2.0;
+        let pts: Vec<[f64; 2]> = (0..300)
+            .map(|i| {
+                let branch = if i % 2 == 0 { 1.0 } else { -1.0 };
+                let m = 0.01 * (2.0 * PI * g * i as f64).sin();
+                [branch + m, 0.5 * branch - m]
+            })
+            .collect();
+        let s = ClassifierSettings::default();
+        let plain = classify(&pts, None, &s).unwrap();
+        assert!(!matches!(plain.motion, Motion::Periodic(_)), "{:?}", plain.motion);
+        let floored = classify_with_resolution(&pts, None, &s, [0.04, 0.02]).unwrap();
+        assert_eq!(floored.motion, Motion::Periodic(2));
+        let fine = classify_with_resolution(&pts, None, &s, [0.001, 0.0005]).unwrap();
+        assert!(!matches!(fine.motion, Motion::Periodic(_)), "{:?}", fine.motion);
     }
 }

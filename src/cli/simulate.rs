@@ -129,6 +129,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
     };
     let json = serde_json::to_string_pretty(&summary).map_err(|e| CliError::Run(e.to_string()))?;
     write_file(&args.out.join("summary.json"), json.as_bytes())?;
+    // (write_file created the folder the figures go to.)
     figures(&args.out, &rec, &a, f_m).map_err(|e| CliError::Run(e.to_string()))?;
     println!(
         "motion {} | λ₁ {} | x_n peak-to-peak {:.2} µm | sidebands {} | real-time factor {:.2}",

@@ -94,6 +94,8 @@ pub fn run(args: &SweepArgs) -> Result<(), CliError> {
             args.wear_cycles
         )));
     }
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| CliError::Run(format!("{}: cannot create the directory: {e}", args.out.display())))?;
     let started = Instant::now();
     let model = MeshModel::new(&params);
     let tables: Vec<_> = args.wear_cycles.par_iter().map(|&n| model.tables_for_wear(n)).collect();

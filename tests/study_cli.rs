@@ -1,0 +1,111 @@
+//! `simulate` and `sweep` end to end, as a user runs them: the files they write, the fields
+//! they promise, and the study's fixed-speed healthy case.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_gearbox-sim"))
+        .args(args)
+        .output()
+        .expect("the binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn tmp(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("gearbox-sim-study-{}-{name}", std::process::id()))
+}
+
+fn is_png(p: &Path) -> bool {
+    std::fs::read(p).map(|b| b.len() > 10_000 && &b[1..4] == b"PNG").unwrap_or(false)
+}
+
+#[test]
+fn simulate_healthy_at_the_study_speed() {
+    // Study Table 3: healthy gear at 5818 r/min is period-1 with only f_m in the spectrum.
+    let out = tmp("sim");
+    let (code, stdout, err) = run(&["simulate", "--duration", "0.4", "--out", out.to_str().unwrap_or_default()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("motion period-1"), "{stdout}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary.json")).expect("JSON");
+    assert_eq!(s["speed_rpm"].as_f64(), Some(5818.0));
+    assert_eq!(s["wear_cycles"].as_f64(), Some(0.0));
+    // f_m = z₁ n / 60 = 24 · 5818 / 60.
+    assert!((s["mesh_frequency_hz"].as_f64().unwrap_or(0.0) - 2327.2).abs() < 1e-6);
+    assert_eq!(s["motion"].as_str(), Some("period-1"));
+    assert_eq!(s["period"].as_u64(), Some(1));
+    assert!(s["lyapunov_exponent_per_s"].as_f64().is_some_and(f64::is_finite));
+    let ptp = s["peak_to_peak_displacement_m"].as_f64().unwrap_or(-1.0);
+    assert!(ptp > 0.0 && ptp < 1e-4, "{ptp}");
+    assert!(s["sideband_interval_hz"].is_null(), "healthy: no sidebands, {}", s["sideband_interval"]);
+    assert!(s["realtime_factor"].as_f64().is_some_and(|r| r > 0.0));
+    for f in ["time_series.png", "phase_portrait.png", "poincare.png", "spectrum.png", "time_frequency.png"] {
+        assert!(is_png(&out.join(f)), "{f}");
+    }
+}
+
+#[test]
+fn sweep_writes_regimes_covering_the_sweep() {
+    let out = tmp("sweep");
+    let (code, stdout, err) = run(&[
+        "sweep",
+        "--speed-rpm",
+        "5200:5500:150",
+        "--wear-cycles",
+        "0,1e8",
+        "--lyapunov",
+        "--out",
+        out.to_str().unwrap_or_default(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("points in"), "{stdout}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("regimes.json")).expect("regimes.json")).expect("JSON");
+    let levels = v.as_array().expect("array");
+    assert_eq!(levels.len(), 2);
+    for l in levels {
+        let pts = l["points"].as_array().expect("points");
+        assert_eq!(pts.len(), 3);
+        for p in pts {
+            let m = p["motion"].as_str().unwrap_or("");
+            assert!(
+                ["period-1", "period-doubling", "quasi-periodic", "chaotic", "unresolved"].contains(&m),
+                "{m}"
+            );
+            assert!(p["lyapunov_exponent_per_s"].as_f64().is_some_and(f64::is_finite));
+        }
+        let ranges = l["ranges"].as_array().expect("ranges");
+        assert_eq!(ranges.first().and_then(|r| r["from_rpm"].as_f64()), Some(5200.0));
+        assert_eq!(ranges.last().and_then(|r| r["to_rpm"].as_f64()), Some(5500.0));
+        for w in ranges.windows(2) {
+            assert_eq!(w[0]["to_rpm"], w[1]["from_rpm"], "contiguous ranges");
+        }
+    }
+    let csv = std::fs::read_to_string(out.join("bifurcation.csv")).expect("csv");
+    assert!(csv.lines().count() > 2 * 3 * 100);
+    for f in ["bifurcation_healthy.png", "bifurcation_1e8.png", "lyapunov.png"] {
+        assert!(is_png(&out.join(f)), "{f}");
+    }
+}
+
+#[test]
+fn simulate_and_sweep_refuse_bad_input_with_status_2() {
+    for args in [
+        vec!["simulate", "--duration", "-1"],
+        vec!["simulate", "--speed-rpm", "0"],
+        vec!["simulate", "--wear-cycles", "nan"],
+        vec!["sweep", "--speed-rpm", "6000:5000:10"],
+        vec!["sweep", "--speed-rpm", "a:b"],
+        vec!["sweep", "--wear-cycles", "-1"],
+    ] {
+        let (code, _, err) = run(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}
