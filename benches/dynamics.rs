@@ -25,6 +25,22 @@ fn simulation() -> Simulation {
 fn benches(c: &mut Criterion) {
     let mut sim = simulation();
     {
+        let set = &sim.model().bearings;
+        let cage = [
+            [3e-6, -2e-6, 1e-6],
+            [-1e-6, 4e-6, -2e-6],
+            [2e-6, 1e-6, 3e-6],
+            [-3e-6, -1e-6, -1e-6],
+        ];
+        let mut out = [[0.0; 3]; 4];
+        c.bench_function("bearing_forces_64_rollers", |b| {
+            b.iter(|| {
+                set.forces(black_box(&cage), &mut out);
+                black_box(&out);
+            })
+        });
+    }
+    {
         let sys = sim.model_at();
         let y = *sim.state();
         let mut dy = [0.0; N_STATE];
