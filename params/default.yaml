@@ -101,9 +101,10 @@ gearbox_sim:
     # peak-to-peak; amplitude 2 um.
     static_te_amplitude_um: 2.0
     # Speed regulation of the load (PI on speed): time constant of the critically damped
-    # rigid-body (torsional) mode; long compared with a shaft revolution (10 ms at 5818 rpm),
-    # far below every elastic mode and the mesh frequency.
-    speed_regulation_time_constant_s: 0.05
+    # rigid-body (torsional) mode, 16 Hz: above the shaft-rate transients of a start (the
+    # ~0.8 kW mesh losses are taken up in ~50 ms), two decades below the lowest elastic mode
+    # and the mesh frequency, so it does not colour the vibration.
+    speed_regulation_time_constant_s: 0.01
     # RK4 step: T_m / steps_per_mesh_period at speed_rpm (h = 3.36 us at 5818 rpm); the stiffest
     # mode (axial bearing nodes, ~19 kHz) has omega h ~ 0.4. Convergence: tests/dynamics.rs.
     steps_per_mesh_period: 128

@@ -34,10 +34,10 @@
 //! speed regulation c_reg θ̇₂z + k_reg θ₂z (a PI speed controller of the load, written on the
 //! angle error): the rigid-body rotation of the pair does not enter x_n and would otherwise
 //! drift, and with friction and damping losses a purely velocity-proportional regulation
-//! leaves a permanent speed lag (measured: −148 rad/s at 5818 rpm with τ_reg = 50 ms), which
+//! leaves a permanent speed lag (measured: −148 rad/s at 5818 rpm with c_reg = I_eq/50 ms), which
 //! would make the nominal mesh phase differ from the real tooth position. With
 //! k_reg = I_eq/τ_reg², c_reg = 2 I_eq/τ_reg, I_eq = I₂ + I₁ (z₂/z₁)², the rigid mode is
-//! critically damped with time constant τ_reg (50 ms, far below every elastic mode), the mean
+//! critically damped with time constant τ_reg (default 10 ms, far below every elastic mode), the mean
 //! speed error vanishes and the losses are carried by a constant angle offset of the wheel, so
 //! the table phase is the tooth position up to a constant. In the accelerating nominal frame
 //! each gear also gets −I ω̇ (ω̇ the commanded acceleration, constant within an RK4 step).
