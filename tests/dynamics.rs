@@ -131,19 +131,37 @@ fn mesh_displacement_spectrum_peaks_at_mesh_frequency() {
     fft.process(&mut x, &mut spec).unwrap();
     let fs = 1.0 / sim.step_size();
     let bin = fs / n as f64;
-    let (k, _) = spec
+    let f_m = 24.0 * 5818.0 / 60.0;
+    let amp: Vec<f64> = spec.iter().map(|c| c.norm()).collect();
+    // The strongest line below 1.5 f_m is the mesh frequency (the mesh mode near 9.3 kHz makes
+    // 4 f_m the strongest line overall at this speed, so "the peak" is read per band).
+    let top_bin = ((1.5 * f_m) / bin) as usize;
+    let (k, _) = amp[..top_bin]
         .iter()
         .enumerate()
-        .skip(1)
-        .map(|(k, c)| (k, c.norm()))
-        .fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+        .skip(2)
+        .fold((0, 0.0), |a, (k, &v)| if v > a.1 { (k, v) } else { a });
     let f_peak = k as f64 * bin;
-    let f_m = 24.0 * 5818.0 / 60.0;
-    println!("peak {f_peak:.1} Hz, f_m {f_m:.1} Hz, bin {bin:.1} Hz");
+    println!("peak below 1.5 f_m: {f_peak:.1} Hz, f_m {f_m:.1} Hz, bin {bin:.1} Hz");
     assert!(
         (f_peak - f_m).abs() <= bin,
         "peak {f_peak} Hz vs f_m {f_m} Hz"
     );
+    // And the healthy response is mesh-periodic: the five strongest local maxima of the
+    // whole spectrum sit within one bin of harmonics of f_m.
+    let mut peaks: Vec<(usize, f64)> = (2..amp.len() - 1)
+        .filter(|&k| amp[k] > amp[k - 1] && amp[k] >= amp[k + 1])
+        .map(|k| (k, amp[k]))
+        .collect();
+    peaks.sort_by(|a, b| b.1.total_cmp(&a.1));
+    for &(k, _) in peaks.iter().take(5) {
+        let f = k as f64 * bin;
+        let harmonic = (f / f_m).round().max(1.0);
+        assert!(
+            (f - harmonic * f_m).abs() <= bin,
+            "peak {f} Hz is not a harmonic of f_m {f_m} Hz"
+        );
+    }
 }
 
 #[test]

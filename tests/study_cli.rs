@@ -1,24 +1,10 @@
 //! `simulate` and `sweep` end to end, as a user runs them: the files they write, the fields
 //! they promise, and the study's fixed-speed healthy case.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::Path;
 
-fn run(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_gearbox-sim"))
-        .args(args)
-        .output()
-        .expect("the binary runs");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn tmp(name: &str) -> PathBuf {
-    std::env::temp_dir().join(format!("gearbox-sim-study-{}-{name}", std::process::id()))
-}
+mod common;
+use common::{run, tmp};
 
 fn is_png(p: &Path) -> bool {
     std::fs::read(p)
