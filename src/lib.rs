@@ -19,6 +19,8 @@
 //!   stepping, speed ramps, wear-table swaps, finiteness checks).
 //! - [`analysis`]: spectra, STFT, Poincaré sections, motion classification, Lyapunov exponent,
 //!   bifurcation ranges (pure; generic over [`dynamics::rk4::OdeSystem`]).
+//! - [`sensor`]: the piezoelectric accelerometer chain (resonance, anti-alias FIR and
+//!   decimation, IEPE high-pass, noise, clipping, quantisation) (pure).
 //! - [`study`]: the study's experiments on the model — a fixed-speed case and a sweep point
 //!   (pure; the CLI adds files, figures, threads and clocks).
 //! - `plot` (feature `cli`): PNG figures for the command line.
@@ -30,4 +32,5 @@ pub mod error;
 pub mod gear;
 #[cfg(feature = "cli")]
 pub mod plot;
+pub mod sensor;
 pub mod study;

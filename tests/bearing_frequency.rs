@@ -40,7 +40,11 @@ fn pinion_bearing_vibrates_at_its_roller_pass_frequency() {
         &LineSearch::default(),
     );
     println!("f_vc = {f_vc:.1} Hz: {:?}", lines[0]);
-    assert!(lines[0].present, "no line at the roller-pass frequency {f_vc:.1} Hz: {:?}", lines[0]);
+    assert!(
+        lines[0].present,
+        "no line at the roller-pass frequency {f_vc:.1} Hz: {:?}",
+        lines[0]
+    );
     assert!((lines[0].frequency - f_vc).abs() < 2.0 * s.resolution);
     // It is not a harmonic of the shaft or mesh frequency (so it is the bearing's own line).
     assert!((f_vc / f_shaft - (f_vc / f_shaft).round()).abs() > 0.1);

@@ -1,0 +1,160 @@
+//! Digital filters of the sensor chain: biquads by the bilinear transform (RBJ's Audio EQ
+//! Cookbook forms), Butterworth cascades, first-order high-pass.
+//!
+//! All run in transposed direct form II, in f64, one sample at a time, without allocation.
+
+use std::f64::consts::PI;
+
+/// One second-order section y = (b0 + b1 z⁻¹ + b2 z⁻²)/(1 + a1 z⁻¹ + a2 z⁻²) x.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Biquad {
+    b0: f64,
+    b1: f64,
+    b2: f64,
+    a1: f64,
+    a2: f64,
+    s1: f64,
+    s2: f64,
+}
+
+impl Biquad {
+    fn normalised(b: [f64; 3], a: [f64; 3]) -> Self {
+        Self {
+            b0: b[0] / a[0],
+            b1: b[1] / a[0],
+            b2: b[2] / a[0],
+            a1: a[1] / a[0],
+            a2: a[2] / a[0],
+            s1: 0.0,
+            s2: 0.0,
+        }
+    }
+
+    /// Low-pass with corner `f0` (Hz) and quality `q` at sample rate `fs` (Hz): the bilinear
+    /// transform of ω₀² / (s² + (ω₀/Q) s + ω₀²), pre-warped at f0 (gain 1 at DC, Q at f0).
+    pub fn low_pass(f0: f64, q: f64, fs: f64) -> Self {
+        let w0 = 2.0 * PI * f0 / fs;
+        let (s, c) = w0.sin_cos();
+        let alpha = s / (2.0 * q);
+        Self::normalised(
+            [(1.0 - c) / 2.0, 1.0 - c, (1.0 - c) / 2.0],
+            [1.0 + alpha, -2.0 * c, 1.0 - alpha],
+        )
+    }
+
+    /// First-order high-pass with corner `f0` (Hz) (the bilinear transform of s/(s + ω₀)).
+    pub fn high_pass_first_order(f0: f64, fs: f64) -> Self {
+        let k = (PI * f0 / fs).tan();
+        Self::normalised([1.0, -1.0, 0.0], [1.0 + k, k - 1.0, 0.0])
+    }
+
+    /// Filters one sample.
+    #[inline]
+    pub fn process(&mut self, x: f64) -> f64 {
+        let y = self.b0 * x + self.s1;
+        self.s1 = self.b1 * x - self.a1 * y + self.s2;
+        self.s2 = self.b2 * x - self.a2 * y;
+        y
+    }
+
+    /// Complex gain |H(e^{jω})| at frequency `f` (Hz) for sample rate `fs`.
+    pub fn gain(&self, f: f64, fs: f64) -> f64 {
+        let w = 2.0 * PI * f / fs;
+        let z1 = (w.cos(), -w.sin());
+        let z2 = ((2.0 * w).cos(), -(2.0 * w).sin());
+        let num = (
+            self.b0 + self.b1 * z1.0 + self.b2 * z2.0,
+            self.b1 * z1.1 + self.b2 * z2.1,
+        );
+        let den = (
+            1.0 + self.a1 * z1.0 + self.a2 * z2.0,
+            self.a1 * z1.1 + self.a2 * z2.1,
+        );
+        num.0.hypot(num.1) / den.0.hypot(den.1)
+    }
+}
+
+/// A cascade of biquads.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cascade {
+    sections: Vec<Biquad>,
+}
+
+impl Cascade {
+    /// Butterworth low-pass of even `order` (2, 4, …, 16) with corner `fc` (Hz) at `fs` (Hz):
+    /// sections of Q_k = 1 / (2 cos((2k − 1) π / (2n))).
+    pub fn butterworth_low_pass(order: usize, fc: f64, fs: f64) -> Self {
+        let n = order.max(2) & !1;
+        let sections = (1..=n / 2)
+            .map(|k| {
+                let q = 1.0 / (2.0 * ((2 * k - 1) as f64 * PI / (2 * n) as f64).cos());
+                Biquad::low_pass(fc, q, fs)
+            })
+            .collect();
+        Self { sections }
+    }
+
+    /// Filters one sample.
+    #[inline]
+    pub fn process(&mut self, x: f64) -> f64 {
+        self.sections.iter_mut().fold(x, |v, s| s.process(v))
+    }
+
+    /// |H| at `f` (Hz).
+    pub fn gain(&self, f: f64, fs: f64) -> f64 {
+        self.sections.iter().map(|s| s.gain(f, fs)).product()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn measured_gain(mut f: impl FnMut(f64) -> f64, freq: f64, fs: f64) -> f64 {
+        // Steady-state amplitude of a sine after 4000 samples of settling.
+        let n = 20_000;
+        let mut peak: f64 = 0.0;
+        for k in 0..n {
+            let y = f((2.0 * PI * freq * k as f64 / fs).sin());
+            if k > n / 2 {
+                peak = peak.max(y.abs());
+            }
+        }
+        peak
+    }
+
+    #[test]
+    fn resonance_gain_is_q_and_dc_gain_is_one() {
+        // Reference: the analogue prototype ω₀²/(s² + ω₀ s/Q + ω₀²) has |H| = 1 at DC and Q at
+        // ω₀; pre-warping keeps the digital gain at f0 exactly Q.
+        let fs = 409_600.0;
+        let bq = Biquad::low_pass(25_000.0, 20.0, fs);
+        assert!((bq.gain(0.0, fs) - 1.0).abs() < 1e-12);
+        assert!((bq.gain(25_000.0, fs) - 20.0).abs() < 1e-9);
+        let mut b = bq;
+        let g = measured_gain(|x| b.process(x), 1000.0, fs);
+        assert!((g - bq.gain(1000.0, fs)).abs() < 1e-3, "{g}");
+    }
+
+    #[test]
+    fn butterworth_is_minus_3_db_at_the_corner_and_steep_above() {
+        let fs = 409_600.0;
+        let c = Cascade::butterworth_low_pass(8, 20_000.0, fs);
+        assert!((c.gain(20_000.0, fs) - std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-9);
+        // 8th order: −48 dB per octave asymptotically; two octaves up at least −80 dB here
+        // (the bilinear transform only steepens it).
+        assert!(20.0 * c.gain(80_000.0, fs).log10() < -80.0);
+    }
+
+    #[test]
+    fn first_order_high_pass_blocks_dc() {
+        let fs = 51_200.0;
+        let mut h = Biquad::high_pass_first_order(0.5, fs);
+        let mut last = 0.0;
+        for _ in 0..2_000_000 {
+            last = h.process(1.0);
+        }
+        assert!(last.abs() < 1e-6, "{last}");
+        assert!((h.gain(1000.0, fs) - 1.0).abs() < 1e-5);
+    }
+}
