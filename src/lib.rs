@@ -21,6 +21,7 @@
 //!   bifurcation ranges (pure; generic over [`dynamics::rk4::OdeSystem`]).
 //! - [`sensor`]: the piezoelectric accelerometer chain (resonance, anti-alias FIR and
 //!   decimation, IEPE high-pass, noise, clipping, quantisation) (pure).
+//! - [`msgs`]: Rust mirrors of the `gearbox_msgs` interface package (`msg/`).
 //! - [`study`]: the study's experiments on the model — a fixed-speed case and a sweep point
 //!   (pure; the CLI adds files, figures, threads and clocks).
 //! - `plot` (feature `cli`): PNG figures for the command line.
@@ -30,6 +31,7 @@ pub mod config;
 pub mod dynamics;
 pub mod error;
 pub mod gear;
+pub mod msgs;
 #[cfg(feature = "cli")]
 pub mod plot;
 pub mod sensor;

@@ -1,0 +1,132 @@
+//! Rust mirrors of the `gearbox_msgs` interface package (`msg/msg/*.msg`) and the standard
+//! types they use. Each struct and its field table come from one macro invocation, so they
+//! cannot drift apart; `tests/msg_parity.rs` parses the .msg files and checks the tables
+//! against them, so the Rust types cannot drift from the interface package either.
+//! Field order is the .msg order, which is also the CDR serialisation order.
+
+use serde::{Deserialize, Serialize};
+
+/// A ROS 2 message type with its interface name and fields as (ROS type, name).
+pub trait RosMessage {
+    /// `pkg/msg/Type`.
+    const TYPE_NAME: &'static str;
+    /// Fields in declaration order: (ROS type as written in a .msg file, field name).
+    const FIELDS: &'static [(&'static str, &'static str)];
+}
+
+macro_rules! ros_message {
+    ($(#[$m:meta])* $name:ident = $type_name:literal { $($(#[$fm:meta])* $field:ident : $ty:ty => $ros:literal),* $(,)? }) => {
+        $(#[$m])*
+        #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+        pub struct $name {
+            $($(#[$fm])* pub $field: $ty,)*
+        }
+
+        impl RosMessage for $name {
+            const TYPE_NAME: &'static str = $type_name;
+            const FIELDS: &'static [(&'static str, &'static str)] = &[$(($ros, stringify!($field))),*];
+        }
+    };
+}
+
+ros_message! {
+    /// `builtin_interfaces/msg/Time`: seconds and nanoseconds.
+    Time = "builtin_interfaces/msg/Time" {
+        /// Seconds, s.
+        sec: i32 => "int32",
+        /// Nanoseconds within the second, ns.
+        nanosec: u32 => "uint32",
+    }
+}
+
+impl Time {
+    /// From seconds (≥ 0), rounded to the nanosecond.
+    pub fn from_secs(t: f64) -> Self {
+        let ns = (t.max(0.0) * 1e9).round() as u64;
+        Self::from_nanos(ns)
+    }
+
+    /// From nanoseconds.
+    pub fn from_nanos(ns: u64) -> Self {
+        Self {
+            sec: (ns / 1_000_000_000).min(i32::MAX as u64) as i32,
+            nanosec: (ns % 1_000_000_000) as u32,
+        }
+    }
+
+    /// Nanoseconds.
+    pub fn as_nanos(&self) -> u64 {
+        self.sec.max(0) as u64 * 1_000_000_000 + self.nanosec as u64
+    }
+}
+
+ros_message! {
+    /// `std_msgs/msg/Header`.
+    Header = "std_msgs/msg/Header" {
+        stamp: Time => "builtin_interfaces/Time",
+        frame_id: String => "string",
+    }
+}
+
+ros_message! {
+    /// `gearbox_msgs/msg/AccelerationBlock`: consecutive samples of one accelerometer.
+    AccelerationBlock = "gearbox_msgs/msg/AccelerationBlock" {
+        /// Stamp of the first sample; frame_id = sensor location.
+        header: Header => "std_msgs/Header",
+        sensor_id: String => "string",
+        /// Hz.
+        sample_rate: f64 => "float64",
+        first_sample_index: u64 => "uint64",
+        /// "m/s^2".
+        unit: String => "string",
+        /// V per (m/s²).
+        sensitivity: f64 => "float64",
+        /// In `unit`.
+        samples: Vec<f32> => "float32[]",
+    }
+}
+
+ros_message! {
+    /// `gearbox_msgs/msg/TachoPulses`: tachometer pulse times of one shaft.
+    TachoPulses = "gearbox_msgs/msg/TachoPulses" {
+        header: Header => "std_msgs/Header",
+        shaft: String => "string",
+        pulses_per_rev: u32 => "uint32",
+        pulse_times: Vec<Time> => "builtin_interfaces/Time[]",
+    }
+}
+
+ros_message! {
+    /// `gearbox_msgs/msg/GearboxState`: ground truth (never inside sensor messages).
+    GearboxState = "gearbox_msgs/msg/GearboxState" {
+        header: Header => "std_msgs/Header",
+        /// r/min.
+        pinion_speed_rpm: f64 => "float64",
+        /// r/min.
+        wheel_speed_rpm: f64 => "float64",
+        wear_cycles: f64 => "float64",
+        /// Hz.
+        mesh_frequency_hz: f64 => "float64",
+        /// N/m.
+        mesh_stiffness_n_per_m: f64 => "float64",
+        /// m.
+        dynamic_transmission_error_m: f64 => "float64",
+        /// N.
+        mesh_force_n: f64 => "float64",
+        friction_coefficient: f64 => "float64",
+        motion: String => "string",
+        period: u32 => "uint32",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn time_round_trips() {
+        let t = Time::from_secs(12.345_678_901);
+        assert_eq!((t.sec, t.nanosec), (12, 345_678_901));
+        assert_eq!(Time::from_nanos(t.as_nanos()), t);
+    }
+}
