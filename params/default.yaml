@@ -108,3 +108,20 @@ gearbox_sim:
     # RK4 step: T_m / steps_per_mesh_period at speed_rpm (h = 3.36 us at 5818 rpm); the stiffest
     # mode (axial bearing nodes, ~19 kHz) has omega h ~ 0.4. Convergence: tests/dynamics.rs.
     steps_per_mesh_period: 128
+
+    # ---- Telemetry: virtual piezoelectric accelerometers and tachometer ----------------------
+    sample_rate_hz: 51200.0           # output rate of every accelerometer (51.2 kHz: 2.56 x 20 kHz band)
+    block_samples: 512                # samples per AccelerationBlock message (100 blocks/s at 51.2 kHz)
+    tacho_pulses_per_rev: 1           # once-per-revolution tachometer on each shaft
+    # One radial sensor on each bearing housing (y: the direction closest to the line of action,
+    # which carries the mesh force) and one axial sensor on the pinion-side housing (helical gears
+    # load the bearings axially). Values of a general-purpose industrial IEPE accelerometer:
+    # 100 mV/g, mounted resonance 30 kHz (stud mount, Q ~ 25), 0.5 Hz high-pass, +-50 g, 24-bit
+    # ADC, 50 ug/sqrt(Hz) noise; distinct seeds so the noise is independent. Quote the directions
+    # ("y"): YAML 1.1 readers take a bare y for the boolean true.
+    sensors:
+      bearing1_radial: {location: bearing1, direction: "y", sensitivity_mv_per_g: 100.0, resonance_frequency_hz: 30000.0, resonance_q: 25.0, high_pass_corner_hz: 0.5, full_scale_g: 50.0, adc_bits: 24, noise_density_ug_per_sqrt_hz: 50.0, seed: 1}
+      bearing2_radial: {location: bearing2, direction: "y", sensitivity_mv_per_g: 100.0, resonance_frequency_hz: 30000.0, resonance_q: 25.0, high_pass_corner_hz: 0.5, full_scale_g: 50.0, adc_bits: 24, noise_density_ug_per_sqrt_hz: 50.0, seed: 2}
+      bearing3_radial: {location: bearing3, direction: "y", sensitivity_mv_per_g: 100.0, resonance_frequency_hz: 30000.0, resonance_q: 25.0, high_pass_corner_hz: 0.5, full_scale_g: 50.0, adc_bits: 24, noise_density_ug_per_sqrt_hz: 50.0, seed: 3}
+      bearing4_radial: {location: bearing4, direction: "y", sensitivity_mv_per_g: 100.0, resonance_frequency_hz: 30000.0, resonance_q: 25.0, high_pass_corner_hz: 0.5, full_scale_g: 50.0, adc_bits: 24, noise_density_ug_per_sqrt_hz: 50.0, seed: 4}
+      bearing1_axial: {location: bearing1, direction: "z", sensitivity_mv_per_g: 100.0, resonance_frequency_hz: 30000.0, resonance_q: 25.0, high_pass_corner_hz: 0.5, full_scale_g: 50.0, adc_bits: 24, noise_density_ug_per_sqrt_hz: 50.0, seed: 5}

@@ -78,6 +78,28 @@ pub struct RawParams {
     pub static_te_amplitude_um: f64,
     pub speed_regulation_time_constant_s: f64,
     pub steps_per_mesh_period: u32,
+    pub sample_rate_hz: f64,
+    pub block_samples: u32,
+    pub tacho_pulses_per_rev: u32,
+    pub sensors: BTreeMap<String, RawSensor>,
+}
+
+/// One accelerometer as written in a params file (`sensors: NAME: {…}`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSensor {
+    /// `bearing1` … `bearing4` (housings), `pinion` or `wheel`.
+    pub location: String,
+    /// `x`, `y` or `z`.
+    pub direction: String,
+    pub sensitivity_mv_per_g: f64,
+    pub resonance_frequency_hz: f64,
+    pub resonance_q: f64,
+    pub high_pass_corner_hz: f64,
+    pub full_scale_g: f64,
+    pub adc_bits: u32,
+    pub noise_density_ug_per_sqrt_hz: f64,
+    pub seed: u64,
 }
 
 /// Gear pair macro-geometry (SI).
@@ -210,6 +232,35 @@ pub struct DynamicsParams {
     pub steps_per_mesh_period: u32,
 }
 
+/// Standard gravity, m/s² (for g-based sensor data).
+pub const STANDARD_GRAVITY: f64 = 9.80665;
+
+/// One virtual accelerometer: where it sits and its chain.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SensorSpec {
+    /// Sensor name (topic `accel/<name>`).
+    pub name: String,
+    /// Location as written (`bearing1`, …, `pinion`, `wheel`): the message's frame_id.
+    pub location: String,
+    /// The DOF whose acceleration it reads.
+    pub dof: crate::dynamics::dof::Dof,
+    /// Its chain (SI).
+    pub piezo: crate::sensor::piezo::PiezoConfig,
+}
+
+/// Telemetry output settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TelemetryParams {
+    /// Output sample rate of the accelerometers, Hz.
+    pub sample_rate: f64,
+    /// Samples per AccelerationBlock message.
+    pub block_samples: usize,
+    /// Tachometer pulses per shaft revolution.
+    pub tacho_pulses_per_rev: u32,
+    /// The accelerometers, in name order.
+    pub sensors: Vec<SensorSpec>,
+}
+
 /// Validated parameters, all SI.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Params {
@@ -220,6 +271,7 @@ pub struct Params {
     pub mesh: MeshDiscretisation,
     pub operating: Operating,
     pub dynamics: DynamicsParams,
+    pub telemetry: TelemetryParams,
 }
 
 /// rpm → rad/s.
@@ -555,6 +607,7 @@ impl RawParams {
                 100_000,
             )?,
         };
+        let telemetry = self.validate_telemetry(&c)?;
         let params = Params {
             gear,
             material,
@@ -563,6 +616,7 @@ impl RawParams {
             mesh,
             operating,
             dynamics,
+            telemetry,
         };
         crate::gear::geometry::GearGeometry::new(&params.gear).map_err(|e| {
             ConfigError::Geometry {
@@ -572,6 +626,134 @@ impl RawParams {
             }
         })?;
         Ok(params)
+    }
+
+    fn validate_telemetry(&self, c: &Check<'_>) -> Result<TelemetryParams, ConfigError> {
+        use crate::dynamics::dof::Dof;
+        let fs = c.range(
+            "sample_rate_hz",
+            self.sample_rate_hz,
+            1000.0,
+            true,
+            1e6,
+            true,
+        )?;
+        let block = c.count("block_samples", self.block_samples, 16, 1 << 20)? as usize;
+        let ppr = c.count("tacho_pulses_per_rev", self.tacho_pulses_per_rev, 1, 10_000)?;
+        let mut sensors = Vec::with_capacity(self.sensors.len());
+        for (name, raw) in &self.sensors {
+            let key = |field: &str| format!("sensors.{name}.{field}");
+            let bad = |field: &str, value: String, reason: String| ConfigError::OutOfRange {
+                source_name: c.source("sensors"),
+                key: key(field),
+                value,
+                reason,
+            };
+            let ok_name = !name.is_empty()
+                && name
+                    .chars()
+                    .all(|ch| ch.is_ascii_lowercase() || ch.is_ascii_digit() || ch == '_')
+                && !name.starts_with(|ch: char| ch.is_ascii_digit());
+            if !ok_name {
+                return Err(bad(
+                    "name",
+                    format!("\"{name}\""),
+                    "a sensor name must be lower-case letters, digits and _, not starting with a digit (it becomes a ROS topic name)".into(),
+                ));
+            }
+            let axis = match raw.direction.as_str() {
+                "x" => 0,
+                "y" => 1,
+                "z" => 2,
+                other => {
+                    return Err(bad(
+                        "direction",
+                        format!("\"{other}\""),
+                        "must be x, y or z".into(),
+                    ));
+                }
+            };
+            let dof = match raw.location.as_str() {
+                "bearing1" => Dof::ALL[Dof::bearing_x(0) + axis],
+                "bearing2" => Dof::ALL[Dof::bearing_x(1) + axis],
+                "bearing3" => Dof::ALL[Dof::bearing_x(2) + axis],
+                "bearing4" => Dof::ALL[Dof::bearing_x(3) + axis],
+                "pinion" => Dof::ALL[Dof::gear_x(0) + axis],
+                "wheel" => Dof::ALL[Dof::gear_x(1) + axis],
+                other => {
+                    return Err(bad(
+                        "location",
+                        format!("\"{other}\""),
+                        "must be bearing1, bearing2, bearing3, bearing4, pinion or wheel".into(),
+                    ));
+                }
+            };
+            let num = |field: &str, v: f64, lo: f64, hi: f64| -> Result<f64, ConfigError> {
+                if v.is_finite() && v >= lo && v <= hi {
+                    Ok(v)
+                } else {
+                    Err(bad(
+                        field,
+                        v.to_string(),
+                        format!("must be a finite number in [{lo}, {hi}]"),
+                    ))
+                }
+            };
+            let g = STANDARD_GRAVITY;
+            let adc_bits = if (8..=32).contains(&raw.adc_bits) {
+                raw.adc_bits
+            } else {
+                return Err(bad(
+                    "adc_bits",
+                    raw.adc_bits.to_string(),
+                    "must be an integer in [8, 32]".into(),
+                ));
+            };
+            let piezo = crate::sensor::piezo::PiezoConfig {
+                sensitivity: num(
+                    "sensitivity_mv_per_g",
+                    raw.sensitivity_mv_per_g,
+                    0.01,
+                    100_000.0,
+                )? * 1e-3
+                    / g,
+                resonance_frequency: num(
+                    "resonance_frequency_hz",
+                    raw.resonance_frequency_hz,
+                    0.5 * fs,
+                    200_000.0,
+                )?,
+                resonance_q: num("resonance_q", raw.resonance_q, 0.5, 1000.0)?,
+                high_pass_corner: num(
+                    "high_pass_corner_hz",
+                    raw.high_pass_corner_hz,
+                    0.01,
+                    0.05 * fs,
+                )?,
+                full_scale: num("full_scale_g", raw.full_scale_g, 0.01, 1e6)? * g,
+                adc_bits,
+                noise_density: num(
+                    "noise_density_ug_per_sqrt_hz",
+                    raw.noise_density_ug_per_sqrt_hz,
+                    0.0,
+                    1e7,
+                )? * 1e-6
+                    * g,
+                seed: raw.seed,
+            };
+            sensors.push(SensorSpec {
+                name: name.clone(),
+                location: raw.location.clone(),
+                dof,
+                piezo,
+            });
+        }
+        Ok(TelemetryParams {
+            sample_rate: fs,
+            block_samples: block,
+            tacho_pulses_per_rev: ppr,
+            sensors,
+        })
     }
 
     /// [`Self::validate_with_sources`] with every value attributed to the defaults file.
@@ -720,6 +902,32 @@ impl ParamLayers {
         key: &str,
         value: Value,
     ) -> Result<(), ConfigError> {
+        if let Some((head, path)) = key.split_once('.') {
+            // A nested parameter, e.g. `sensors.bearing1_radial.noise_density_ug_per_sqrt_hz`.
+            let unknown = || ConfigError::UnknownKey {
+                source_name: source_name.to_string(),
+                key: key.to_string(),
+                hint: String::new(),
+            };
+            let mut node = self.values.get_mut(head).ok_or_else(unknown)?;
+            let parts: Vec<&str> = path.split('.').collect();
+            for (i, part) in parts.iter().enumerate() {
+                let Value::Object(map) = node else {
+                    return Err(unknown());
+                };
+                if i + 1 == parts.len() {
+                    if !map.contains_key(*part) {
+                        return Err(unknown());
+                    }
+                    map.insert(part.to_string(), value);
+                    break;
+                }
+                node = map.get_mut(*part).ok_or_else(unknown)?;
+            }
+            self.sources
+                .insert(head.to_string(), source_name.to_string());
+            return Ok(());
+        }
         if !self.values.contains_key(key) {
             let hint = closest_key(key, self.values.keys().map(String::as_str))
                 .map(|k| format!(" (did you mean `{k}`?)"))
@@ -751,11 +959,21 @@ impl ParamLayers {
         let value = Value::Object(self.values.clone());
         serde_path_to_error::deserialize::<_, RawParams>(value).map_err(|e| {
             let key = e.path().to_string();
-            let value = self.values.get(&key).map(value_text).unwrap_or_default();
+            // Nested keys (`sensors.NAME.FIELD`) are looked up along their path.
+            let mut node = None;
+            for (i, part) in key.split('.').enumerate() {
+                node = if i == 0 {
+                    self.values.get(part)
+                } else {
+                    node.and_then(|v: &Value| v.get(part))
+                };
+            }
+            let value = node.map(value_text).unwrap_or_default();
+            let head = key.split('.').next().unwrap_or("").to_string();
             ConfigError::WrongType {
                 source_name: self
                     .sources
-                    .get(&key)
+                    .get(&head)
                     .cloned()
                     .unwrap_or_else(|| DEFAULT_PARAMS_NAME.to_string()),
                 key,
@@ -929,5 +1147,48 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("impossible geometry"), "{e}");
+    }
+
+    #[test]
+    fn default_sensor_set_and_nested_overrides() {
+        use crate::dynamics::dof::Dof;
+        let p = load(None, &[]).unwrap();
+        let t = &p.telemetry;
+        assert_eq!(t.sensors.len(), 5);
+        let dofs: Vec<Dof> = t.sensors.iter().map(|s| s.dof).collect();
+        for d in [Dof::B1Y, Dof::B2Y, Dof::B3Y, Dof::B4Y, Dof::B1Z] {
+            assert!(dofs.contains(&d), "{d:?}");
+        }
+        // 100 mV/g in V per m/s².
+        assert!((t.sensors[0].piezo.sensitivity - 0.1 / STANDARD_GRAVITY).abs() < 1e-12);
+        let p = load(
+            None,
+            &["sensors.bearing2_radial.noise_density_ug_per_sqrt_hz=10".into()],
+        )
+        .unwrap();
+        let s = p
+            .telemetry
+            .sensors
+            .iter()
+            .find(|s| s.name == "bearing2_radial")
+            .unwrap();
+        assert!((s.piezo.noise_density - 10e-6 * STANDARD_GRAVITY).abs() < 1e-15);
+        let e = load(None, &["sensors.bearing2_radial.location=bearing7".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("sensors.bearing2_radial.location")
+                && e.contains("bearing7")
+                && e.starts_with("--set"),
+            "{e}"
+        );
+        let e = load(None, &["sensors.bearing2_radial.resonance_q=-1".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("resonance_q") && e.contains("-1"), "{e}");
+        let e = load(None, &["sensors.nope.seed=1".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("unknown parameter `sensors.nope.seed`"), "{e}");
     }
 }

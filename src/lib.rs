@@ -22,6 +22,7 @@
 //! - [`sensor`]: the piezoelectric accelerometer chain (resonance, anti-alias FIR and
 //!   decimation, IEPE high-pass, noise, clipping, quantisation) (pure).
 //! - [`msgs`]: Rust mirrors of the `gearbox_msgs` interface package (`msg/`).
+//! - [`simulation`]: the model with its sensors, one block of messages at a time (pure).
 //! - [`study`]: the study's experiments on the model — a fixed-speed case and a sweep point
 //!   (pure; the CLI adds files, figures, threads and clocks).
 //! - `plot` (feature `cli`): PNG figures for the command line.
@@ -35,4 +36,5 @@ pub mod msgs;
 #[cfg(feature = "cli")]
 pub mod plot;
 pub mod sensor;
+pub mod simulation;
 pub mod study;

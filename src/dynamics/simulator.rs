@@ -38,6 +38,8 @@ pub struct Simulation {
     y: [f64; N_STATE],
     steps: u64,
     h: f64,
+    /// Time not counted by `steps * h` (after a step-size change), s.
+    t_offset: f64,
     phase: f64,
     omega: f64,
     omega_target: f64,
@@ -71,6 +73,7 @@ impl Simulation {
             y: [0.0; N_STATE],
             steps: 0,
             h,
+            t_offset: 0.0,
             phase: 0.0,
             omega,
             omega_target: omega,
@@ -149,7 +152,7 @@ impl Simulation {
 
     /// Simulated time, s.
     pub fn time(&self) -> f64 {
-        self.steps as f64 * self.h
+        self.t_offset + self.steps as f64 * self.h
     }
 
     /// Steps taken.
@@ -262,7 +265,7 @@ impl Simulation {
         self.rk.step(&sys, kin.t0, &mut y, h);
         if let Some(i) = y.iter().position(|v| !v.is_finite()) {
             return Err(DynamicsError::NonFinite {
-                time: (self.steps + 1) as f64 * h,
+                time: self.time() + h,
                 dof: Dof::ALL[i % N_DOF].name(),
                 quantity: if i < N_DOF {
                     "displacement"
@@ -294,6 +297,30 @@ impl Simulation {
             self.tables.set_speed(self.omega);
         }
         Ok(())
+    }
+
+    /// Replaces the step h (s) between steps, e.g. so that it divides an output sample period
+    /// (the telemetry does this). Must be positive and at most the nominal step (the accuracy
+    /// the convergence test shows); the time keeps counting from the current step.
+    pub fn set_step_size(&mut self, h: f64) -> Result<(), DynamicsError> {
+        let nominal = self.model.nominal_step();
+        if !(h.is_finite() && h > 0.0 && h <= nominal * (1.0 + 1e-9)) {
+            return Err(DynamicsError::InvalidCommand {
+                name: "step",
+                value: h,
+                reason:
+                    "must be positive and not above the nominal step T_m / steps_per_mesh_period",
+            });
+        }
+        self.t_offset += self.steps as f64 * self.h - self.steps as f64 * h;
+        self.h = h;
+        Ok(())
+    }
+
+    /// f(t, y) at the start of the last step (RK4's first stage): the accelerations of every
+    /// DOF are its entries [N_DOF..], one step behind the current state, at no extra cost.
+    pub fn last_step_derivative(&self) -> &[f64; N_STATE] {
+        self.rk.last_derivative()
     }
 
     /// `n` steps; stops at the first error.

@@ -4,3 +4,4 @@
 
 pub mod filter;
 pub mod piezo;
+pub mod tacho;

@@ -1,0 +1,294 @@
+//! The simulation with its sensors (pure: no I/O, no threads, no clocks): the 24-DOF model
+//! advanced step by step, every accelerometer chain fed at the internal step, the tachometers,
+//! and the ground truth — as messages, one block at a time. The same driver serves the offline
+//! `simulate` command, the bags and (later) the real-time node.
+//!
+//! # Rates and times
+//! The internal step is set so that it divides the output sample period:
+//! h = 1 / (D f_s) with D = ⌈h_nominal⁻¹ / f_s⌉, never coarser than the dynamics' nominal step
+//! T_m / `steps_per_mesh_period` (e.g. D = 6, h = 3.26 µs at 51.2 kHz and 5818 r/min).
+//! Sample k of every sensor is the chain's output after internal sample (k + 1) D − 1 and is
+//! stamped with that input's time; the anti-alias FIR delays the physical signal by its group
+//! delay ([`PiezoChain::delay`], 0.28 ms at 51.2 kHz) — a real acquisition chain does too.
+//! The accelerations are RK4's first stage of each step (the derivative at the step's start),
+//! so the sensors cost no extra right-hand-side evaluation.
+
+use crate::config::{rad_per_s_to_rpm, Params, SensorSpec};
+use crate::dynamics::dof::N_DOF;
+use crate::dynamics::simulator::Simulation;
+use crate::error::DynamicsError;
+use crate::gear::mesh::MeshTables;
+use crate::msgs::{AccelerationBlock, GearboxState, Header, TachoPulses, Time};
+use crate::sensor::piezo::{PiezoChain, SensorError};
+use crate::sensor::tacho::Tachometer;
+
+/// What stopped the telemetry.
+#[derive(Debug, thiserror::Error)]
+pub enum TelemetryError {
+    #[error(transparent)]
+    Dynamics(#[from] DynamicsError),
+    #[error("{sensor}: {source}")]
+    Sensor {
+        sensor: String,
+        #[source]
+        source: SensorError,
+    },
+}
+
+/// One message of a block, with the topic it goes to (relative to the node's namespace).
+#[derive(Debug, Clone, PartialEq)]
+pub enum TelemetryMessage {
+    /// `accel/<sensor>`.
+    Acceleration(AccelerationBlock),
+    /// `tacho/<shaft>`.
+    Tacho(TachoPulses),
+    /// `state` (ground truth).
+    State(GearboxState),
+}
+
+impl TelemetryMessage {
+    /// The topic, relative to the namespace.
+    pub fn topic(&self) -> String {
+        match self {
+            TelemetryMessage::Acceleration(m) => format!("accel/{}", m.sensor_id),
+            TelemetryMessage::Tacho(m) => format!("tacho/{}", m.shaft),
+            TelemetryMessage::State(_) => "state".to_string(),
+        }
+    }
+}
+
+struct Channel {
+    spec: SensorSpec,
+    chain: PiezoChain,
+    pending: Vec<f32>,
+    next_index: u64,
+    first_time: f64,
+}
+
+/// The simulation with its sensors.
+pub struct Telemetry {
+    sim: Simulation,
+    channels: Vec<Channel>,
+    decimation: usize,
+    block_samples: usize,
+    sample_rate: f64,
+    tachos: [Tachometer; 2],
+    pulses: [Vec<f64>; 2],
+    wear_cycles: f64,
+    ratio: f64,
+}
+
+impl Telemetry {
+    /// Builds the simulation and the sensor set of `params` with the mesh tables of its wear
+    /// level, and sets the internal step to divide the output sample period.
+    pub fn new(params: &Params, tables: MeshTables) -> Result<Self, TelemetryError> {
+        let wear_cycles = tables.wear_cycles;
+        let mut sim = Simulation::new(params, tables);
+        let t = &params.telemetry;
+        let nominal = sim.step_size();
+        let decimation = ((1.0 / nominal) / t.sample_rate).ceil().max(2.0) as usize;
+        sim.set_step_size(1.0 / (decimation as f64 * t.sample_rate))?;
+        let internal_rate = decimation as f64 * t.sample_rate;
+        let channels = t
+            .sensors
+            .iter()
+            .map(|spec| {
+                PiezoChain::new(spec.piezo.clone(), internal_rate, decimation)
+                    .map(|chain| Channel {
+                        spec: spec.clone(),
+                        chain,
+                        pending: Vec::with_capacity(t.block_samples),
+                        next_index: 0,
+                        first_time: 0.0,
+                    })
+                    .map_err(|source| TelemetryError::Sensor {
+                        sensor: spec.name.clone(),
+                        source,
+                    })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Self {
+            sim,
+            channels,
+            decimation,
+            block_samples: t.block_samples,
+            sample_rate: t.sample_rate,
+            tachos: [
+                Tachometer::new(t.tacho_pulses_per_rev),
+                Tachometer::new(t.tacho_pulses_per_rev),
+            ],
+            pulses: [Vec::new(), Vec::new()],
+            wear_cycles,
+            ratio: params.gear.z1 as f64 / params.gear.z2 as f64,
+        })
+    }
+
+    /// The simulation (read).
+    pub fn simulation(&self) -> &Simulation {
+        &self.sim
+    }
+
+    /// The simulation (speed commands, wear-table swaps between blocks).
+    pub fn simulation_mut(&mut self) -> &mut Simulation {
+        &mut self.sim
+    }
+
+    /// Internal steps per output sample.
+    pub fn decimation(&self) -> usize {
+        self.decimation
+    }
+
+    /// Output sample rate, Hz.
+    pub fn sample_rate(&self) -> f64 {
+        self.sample_rate
+    }
+
+    /// Simulated duration of one block, s.
+    pub fn block_duration(&self) -> f64 {
+        self.block_samples as f64 / self.sample_rate
+    }
+
+    /// Records that the mesh tables now in use are for `wear_cycles` (after a swap).
+    pub fn set_wear_cycles(&mut self, wear_cycles: f64) {
+        self.wear_cycles = wear_cycles;
+    }
+
+    /// Advances one block: `block_samples` output samples of every sensor. Appends to `out`
+    /// one AccelerationBlock per sensor, one TachoPulses per shaft and one GearboxState (at
+    /// the block's end). On a model error nothing of the block is emitted.
+    pub fn next_block(&mut self, out: &mut Vec<TelemetryMessage>) -> Result<(), TelemetryError> {
+        let steps = self.block_samples * self.decimation;
+        for p in &mut self.pulses {
+            p.clear();
+        }
+        for _ in 0..steps {
+            let t0 = self.sim.time();
+            let h = self.sim.step_size();
+            let omega = self.sim.pinion_speed();
+            self.sim.step()?;
+            let d = self.sim.last_step_derivative();
+            for ch in &mut self.channels {
+                let a = d[N_DOF + ch.spec.dof.pos()];
+                if let Some(v) = ch.chain.push(a) {
+                    if ch.pending.is_empty() {
+                        ch.first_time = t0;
+                    }
+                    ch.pending.push(v);
+                }
+            }
+            let omega_end = self.sim.pinion_speed();
+            let angle = 0.5 * (omega + omega_end) * h;
+            self.tachos[0].advance(t0, h, angle, &mut self.pulses[0]);
+            self.tachos[1].advance(t0, h, angle * self.ratio, &mut self.pulses[1]);
+        }
+        for ch in &mut self.channels {
+            let samples =
+                std::mem::replace(&mut ch.pending, Vec::with_capacity(self.block_samples));
+            let n = samples.len() as u64;
+            out.push(TelemetryMessage::Acceleration(AccelerationBlock {
+                header: Header {
+                    stamp: Time::from_secs(ch.first_time),
+                    frame_id: ch.spec.location.clone(),
+                },
+                sensor_id: ch.spec.name.clone(),
+                sample_rate: self.sample_rate,
+                first_sample_index: ch.next_index,
+                unit: "m/s^2".into(),
+                sensitivity: ch.spec.piezo.sensitivity,
+                samples,
+            }));
+            ch.next_index += n;
+        }
+        let now = Time::from_secs(self.sim.time());
+        for (i, shaft) in ["pinion", "wheel"].iter().enumerate() {
+            out.push(TelemetryMessage::Tacho(TachoPulses {
+                header: Header {
+                    stamp: now.clone(),
+                    frame_id: format!("{shaft}_shaft"),
+                },
+                shaft: shaft.to_string(),
+                pulses_per_rev: self.tachos[i].pulses_per_rev(),
+                pulse_times: self.pulses[i].iter().map(|&t| Time::from_secs(t)).collect(),
+            }));
+        }
+        let m = self.sim.mesh_state();
+        let w1 = self.sim.pinion_speed_actual();
+        out.push(TelemetryMessage::State(GearboxState {
+            header: Header {
+                stamp: now,
+                frame_id: "gearbox".into(),
+            },
+            pinion_speed_rpm: rad_per_s_to_rpm(w1),
+            wheel_speed_rpm: rad_per_s_to_rpm(self.sim.pinion_speed() * self.ratio),
+            wear_cycles: self.wear_cycles,
+            mesh_frequency_hz: self.sim.model().z1 * self.sim.pinion_speed()
+                / (2.0 * std::f64::consts::PI),
+            mesh_stiffness_n_per_m: m.k_m,
+            dynamic_transmission_error_m: m.x_n,
+            mesh_force_n: m.force,
+            friction_coefficient: m.sample.mu_mean,
+            motion: "unknown".into(),
+            period: 0,
+        }));
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::load;
+    use crate::gear::mesh::MeshModel;
+
+    #[test]
+    fn blocks_are_continuous_and_sized() {
+        let p = load(None, &["block_samples=256".into()]).unwrap();
+        let tables = MeshModel::new(&p).tables_for_wear(0.0);
+        let mut t = Telemetry::new(&p, tables).unwrap();
+        // h divides the sample period and is not coarser than T_m / 128.
+        assert_eq!(t.decimation(), 6);
+        assert!((t.simulation().step_size() * 6.0 * 51_200.0 - 1.0).abs() < 1e-12);
+        let mut out = Vec::new();
+        for _ in 0..4 {
+            t.next_block(&mut out).unwrap();
+        }
+        let accel: Vec<&AccelerationBlock> = out
+            .iter()
+            .filter_map(|m| match m {
+                TelemetryMessage::Acceleration(a) if a.sensor_id == "bearing1_radial" => Some(a),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(accel.len(), 4);
+        for (k, b) in accel.iter().enumerate() {
+            assert_eq!(b.samples.len(), 256);
+            assert_eq!(b.first_sample_index, 256 * k as u64);
+            assert!(b.samples.iter().all(|v| v.is_finite()));
+            // Stamps: sample k at ((k + 1) D − 1) h.
+            let expect = ((256 * k + 1) * 6 - 1) as f64 / (6.0 * 51_200.0);
+            assert!(
+                (b.header.stamp.as_nanos() as f64 * 1e-9 - expect).abs() < 2e-9,
+                "{k}"
+            );
+        }
+        let topics: std::collections::BTreeSet<String> = out.iter().map(|m| m.topic()).collect();
+        for t in [
+            "accel/bearing1_axial",
+            "accel/bearing4_radial",
+            "tacho/pinion",
+            "tacho/wheel",
+            "state",
+        ] {
+            assert!(topics.contains(t), "{t}");
+        }
+        // 20 ms at 96.97 rev/s: the pinion tachometer gave 2 pulses (t = 0 and 10.3 ms).
+        let pinion_pulses: usize = out
+            .iter()
+            .filter_map(|m| match m {
+                TelemetryMessage::Tacho(p) if p.shaft == "pinion" => Some(p.pulse_times.len()),
+                _ => None,
+            })
+            .sum();
+        assert_eq!(pinion_pulses, 2);
+    }
+}
