@@ -16,6 +16,7 @@
 
 pub mod bifurcation;
 pub mod classify;
+pub mod indicators;
 pub mod lyapunov;
 pub mod poincare;
 pub mod reference;
