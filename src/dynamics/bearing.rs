@@ -39,7 +39,8 @@
 //! Rollers are evaluated in the cage frame: the caller rotates each node's (x, y) by −θ_c once
 //! per evaluation; the roller angles 2π i / Z are then fixed tables of cos and sin. δ for all
 //! rollers of all bearings is written into one packed array, clamped with `max(δ, 0)`,
-//! raised to 10/9 by [`pow_10_9`] in one branch-free pass, and reduced per bearing with four
+//! raised to 10/9 in one branch-free pass (the arithmetic of [`pow_10_9`], its Newton steps in
+//! single precision, `pow_lanes_generic`), and reduced per bearing with four
 //! independent accumulators.
 
 use std::f64::consts::PI;
@@ -108,37 +109,75 @@ fn pow_10_9_impl<const F: bool>(x: f64) -> f64 {
 }
 
 /// Lanes processed together by [`pow_lanes_generic`].
-const BLOCK: usize = 8;
+const BLOCK: usize = 32;
 
-/// `v[i] ← max(v[i], 0)^(10/9)` over a block, in one branch-free pass of [`pow_10_9`]'s
-/// arithmetic, written stage by stage over blocks of 8 lanes: each stage is a short loop the
-/// compiler turns into independent vector operations, so the dependency chain of one lane
-/// does not stall the scheduler.
+/// Newton steps of the lane kernel in single precision (8 lanes per 256-bit vector), before
+/// the second-order correction in double precision.
+const NEWTON_STEPS_F32: usize = 3;
+
+/// Floor of x in the single-precision stage: keeps w⁹ finite in f32 (x = 1e-30 gives
+/// w⁹ = 1e30). Below it only the relative accuracy is lost; x = 0 still gives exactly 0.
+const X_FLOOR_F32: f32 = 1e-30;
+
+#[inline(always)]
+fn fma32<const F: bool>(a: f32, b: f32, c: f32) -> f32 {
+    if F {
+        a.mul_add(b, c)
+    } else {
+        a * b + c
+    }
+}
+
+/// `v[i] ← max(v[i], 0)^(10/9)` over a block, in one branch-free pass, written stage by stage
+/// over blocks of [`BLOCK`] lanes: each stage is a short loop the compiler turns into independent
+/// vector operations, so the dependency chain of one lane does not stall the scheduler.
+///
+/// The same seed as [`pow_10_9`] (f32 bit trick for w = x^(−1/9), Newton on w⁻⁹ = x), but
+/// the three Newton steps (4 % → 8e-3 → 3e-4 → 5e-7, the last near f32 rounding) run in
+/// single precision, twice the lanes per vector op. The result then follows in double
+/// precision from that w₀ without a further Newton step: with r = 1 − x w₀⁹ (≈ 1e-5),
+/// x^(10/9) = x² w₀⁸ (1 − r)^(−8/9) = x² w₀⁸ (1 + (8/9) r + (68/81) r² + O(r³)), the
+/// truncation ≈ 0.8 r³ ≈ 1e-15. Measured against `powf`: test `pow_matches_powf`
+/// (≈ 3e-15 relative; the bound asserted is 2e-12). Blocks of 32 lanes (measured faster than
+/// 8, 16 or 64): each stage has 4 to 8 independent vectors, enough to hide the latency of one
+/// lane's chain.
 #[inline(always)]
 fn pow_lanes_generic<const F: bool>(v: &mut [f64]) {
     let mut chunks = v.chunks_exact_mut(BLOCK);
     for c in &mut chunks {
         let mut x = [0.0; BLOCK];
-        let mut w = [0.0; BLOCK];
+        let mut xf = [0.0f32; BLOCK];
+        let mut wf = [0.0f32; BLOCK];
         for i in 0..BLOCK {
             x[i] = c[i].max(0.0);
         }
         for i in 0..BLOCK {
-            w[i] = seed(x[i]);
+            xf[i] = (x[i] as f32).max(X_FLOOR_F32);
         }
-        for _ in 0..NEWTON_STEPS {
+        for i in 0..BLOCK {
+            let t = SEED_BIAS - (xf[i].to_bits() as i32) as f32 * (1.0 / 9.0);
+            // SAFETY: xf ∈ [1e-30, +∞] gives bits ∈ [0x0DA2_4260, 0x7F80_0000], so t is
+            // finite and inside the i32 range.
+            wf[i] = f32::from_bits(unsafe { t.to_int_unchecked::<i32>() } as u32);
+        }
+        for _ in 0..NEWTON_STEPS_F32 {
             for i in 0..BLOCK {
-                let w2 = w[i] * w[i];
+                let w2 = wf[i] * wf[i];
                 let w4 = w2 * w2;
-                let w9 = w4 * w4 * w[i];
-                let r = fma::<F>(-x[i], w9, 1.0);
-                w[i] = fma::<F>(w[i] * (1.0 / 9.0), r, w[i]);
+                let w9 = w4 * w4 * wf[i];
+                let r = fma32::<F>(-xf[i], w9, 1.0);
+                wf[i] = fma32::<F>(wf[i] * (1.0 / 9.0), r, wf[i]);
             }
         }
         for i in 0..BLOCK {
-            let w2 = w[i] * w[i];
+            let w = f64::from(wf[i]);
+            let w2 = w * w;
             let w4 = w2 * w2;
-            c[i] = (x[i] * x[i]) * (w4 * w4);
+            let w8 = w4 * w4;
+            let r = fma::<F>(-x[i], w8 * w, 1.0);
+            let y0 = (x[i] * x[i]) * w8;
+            let p = fma::<F>(r, 68.0 / 81.0, 8.0 / 9.0);
+            c[i] = fma::<F>(y0 * r, p, y0);
         }
     }
     for x in chunks.into_remainder() {
@@ -243,7 +282,7 @@ impl BearingSet {
             offset += z;
             brg
         });
-        let n_pad = offset.div_ceil(8) * 8;
+        let n_pad = offset.div_ceil(BLOCK) * BLOCK;
         Self {
             bearings,
             cos_t,
@@ -418,6 +457,39 @@ mod tests {
         for (a, b) in v.iter().zip(&r) {
             assert!(((a - b) / b).abs() < 2e-12, "{a} vs {b}");
         }
+        // The lane kernel over the same log-spaced range as the scalar one, and zero.
+        let mut v: Vec<f64> = (0..=n)
+            .map(|i| 10f64.powf(-12.0 + 10.0 * i as f64 / n as f64))
+            .chain([0.0, -1e-6])
+            .collect();
+        let r: Vec<f64> = v.iter().map(|x| x.max(0.0).powf(10.0 / 9.0)).collect();
+        // The portable copy (no FMA) too, whatever this CPU runs.
+        let mut v_portable = v.clone();
+        pow_lanes_generic::<false>(&mut v_portable);
+        for (a, b) in v_portable.iter().zip(&r) {
+            assert!(
+                (*b == 0.0 && *a == 0.0) || ((a - b) / b).abs() < 2e-12,
+                "{a} vs {b}"
+            );
+        }
+        #[cfg(target_arch = "x86_64")]
+        if set.avx2_fma {
+            unsafe { pow_lanes_avx2_fma(&mut v) };
+        } else {
+            pow_lanes_generic::<false>(&mut v);
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        pow_lanes_generic::<false>(&mut v);
+        let mut worst_lanes: f64 = 0.0;
+        for (a, b) in v.iter().zip(&r) {
+            if *b == 0.0 {
+                assert_eq!(*a, 0.0);
+            } else {
+                worst_lanes = worst_lanes.max(((a - b) / b).abs());
+            }
+        }
+        assert!(worst_lanes < 2e-12, "lane kernel: {worst_lanes:e}");
+        println!("lane kernel: max relative error vs powf {worst_lanes:e}");
         println!("pow_10_9: max relative error vs powf {worst:e}");
         assert_eq!(pow_10_9(0.0), 0.0);
     }
