@@ -111,9 +111,9 @@ fn pow_10_9_impl<const F: bool>(x: f64) -> f64 {
 /// Lanes processed together by [`pow_lanes_generic`].
 const BLOCK: usize = 32;
 
-/// Newton steps of the lane kernel in single precision (8 lanes per 256-bit vector), before
-/// the second-order correction in double precision.
-const NEWTON_STEPS_F32: usize = 3;
+/// Third-order steps of the lane kernel in single precision (8 lanes per 256-bit vector),
+/// before the second-order correction in double precision.
+const STEPS_F32: usize = 2;
 
 /// Floor of x in the single-precision stage: keeps w⁹ finite in f32 (x = 1e-30 gives
 /// w⁹ = 1e30). Below it only the relative accuracy is lost; x = 0 still gives exactly 0.
@@ -132,9 +132,11 @@ fn fma32<const F: bool>(a: f32, b: f32, c: f32) -> f32 {
 /// over blocks of [`BLOCK`] lanes: each stage is a short loop the compiler turns into independent
 /// vector operations, so the dependency chain of one lane does not stall the scheduler.
 ///
-/// The same seed as [`pow_10_9`] (f32 bit trick for w = x^(−1/9), Newton on w⁻⁹ = x), but
-/// the three Newton steps (4 % → 8e-3 → 3e-4 → 5e-7, the last near f32 rounding) run in
-/// single precision, twice the lanes per vector op. The result then follows in double
+/// The same seed as [`pow_10_9`] (f32 bit trick for w = x^(−1/9)), then two steps in single
+/// precision (twice the lanes per vector op) of the third-order iteration
+/// w ← w (1 + r/9 + 5r²/81), r = 1 − x w⁹ (the series of (1 − r)^(−1/9) to r²; error
+/// ≈ 0.043 r³ with r ≈ 9 × the error of w: 4 % → 3e-3 → 1e-6, the last near f32 rounding;
+/// one more multiply–add than a Newton step, one step fewer). The result then follows in double
 /// precision from that w₀ without a further Newton step: with r = 1 − x w₀⁹ (≈ 1e-5),
 /// x^(10/9) = x² w₀⁸ (1 − r)^(−8/9) = x² w₀⁸ (1 + (8/9) r + (68/81) r² + O(r³)), the
 /// truncation ≈ 0.8 r³ ≈ 1e-15. Measured against `powf`: test `pow_matches_powf`
@@ -160,13 +162,14 @@ fn pow_lanes_generic<const F: bool>(v: &mut [f64]) {
             // finite and inside the i32 range.
             wf[i] = f32::from_bits(unsafe { t.to_int_unchecked::<i32>() } as u32);
         }
-        for _ in 0..NEWTON_STEPS_F32 {
+        for _ in 0..STEPS_F32 {
             for i in 0..BLOCK {
                 let w2 = wf[i] * wf[i];
                 let w4 = w2 * w2;
                 let w9 = w4 * w4 * wf[i];
                 let r = fma32::<F>(-xf[i], w9, 1.0);
-                wf[i] = fma32::<F>(wf[i] * (1.0 / 9.0), r, wf[i]);
+                let p = fma32::<F>(r, 5.0 / 81.0, 1.0 / 9.0);
+                wf[i] = fma32::<F>(wf[i] * r, p, wf[i]);
             }
         }
         for i in 0..BLOCK {

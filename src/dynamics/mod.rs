@@ -8,5 +8,5 @@ pub mod rk4;
 pub mod simulator;
 
 pub use dof::{Dof, N_DOF, N_STATE};
-pub use model::{GearboxModel, MeshState, ModelAt, StepKinematics, Switches};
+pub use model::{GearboxModel, MeshExcitation, MeshState, ModelAt, StepKinematics, Switches};
 pub use simulator::Simulation;

@@ -191,6 +191,25 @@ pub struct GearboxModel {
     pub nominal_speed: f64,
     /// RK4 steps per mesh period at the nominal speed.
     pub steps_per_mesh_period: u32,
+    /// Reciprocals for the right-hand side (no division in the hot loop): bearing node
+    /// masses, and per gear [1/m, 1/I_d, 1/I_p].
+    inv_bearing_mass: [f64; 4],
+    inv_gear: [[f64; 3]; 2],
+}
+
+/// The explicitly time-dependent part of the mesh at one time: table sample, static TE and
+/// wear TE with their rates. Depends on the mesh phase only, not on the state, so a step
+/// computes it once per RK4 stage time ([`StepKinematics::stages`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct MeshExcitation {
+    /// The table sample.
+    pub sample: MeshSample,
+    /// Static TE e, m, and its rate, m/s.
+    pub e: f64,
+    pub e_dot: f64,
+    /// Wear TE e_wear, m, and its rate, m/s.
+    pub e_wear: f64,
+    pub e_wear_dot: f64,
 }
 
 /// The mesh quantities at one state.
@@ -232,6 +251,11 @@ pub struct StepKinematics {
     pub cage: [[(f64, f64); 2]; 3],
     /// Mean mesh stiffness of the tables k̄_m, N/m.
     pub k_mean: f64,
+    /// Mesh damping c_m for `k_mean`, N·s/m ([`GearboxModel::mesh_damping`]).
+    pub c_mesh: f64,
+    /// Mesh excitation at τ = 0, h/2, h ([`GearboxModel::mesh_excitation`]); like the cage
+    /// rotations, [`ModelAt::rhs`] uses the nearest one (exact at the stage times).
+    pub stages: [MeshExcitation; 3],
 }
 
 /// The model at one step: constants + mesh tables + step kinematics. Implements the ODE.
@@ -362,6 +386,8 @@ impl GearboxModel {
             switches,
             nominal_speed: params.operating.pinion_speed,
             steps_per_mesh_period: d.steps_per_mesh_period,
+            inv_bearing_mass: bearing_mass.map(|m| 1.0 / m),
+            inv_gear: gears.map(|g| [1.0 / g.mass, 1.0 / g.i_d, 1.0 / g.i_p]),
         }
     }
 
@@ -405,17 +431,20 @@ impl GearboxModel {
         phase: f64,
         phase_rate: f64,
     ) -> MeshState {
+        let ex = self.mesh_excitation(tables, phase, phase_rate);
+        self.mesh_state_at(&ex, k_mean, self.mesh_damping(k_mean), y)
+    }
+
+    /// The time-dependent part of the mesh at mesh phase `phase` (mesh periods) and
+    /// mesh-phase rate `phase_rate` (mesh periods per s).
+    #[inline]
+    pub fn mesh_excitation(
+        &self,
+        tables: &MeshTables,
+        phase: f64,
+        phase_rate: f64,
+    ) -> MeshExcitation {
         let sw = &self.switches;
-        let grad = self.mesh_gradient();
-        let mut x = 0.0;
-        let mut v = 0.0;
-        for (g, gr) in grad.iter().enumerate() {
-            let o = Dof::gear_x(g);
-            for (k, &c) in gr.iter().enumerate() {
-                x += c * y[o + k];
-                v += c * y[N_DOF + o + k];
-            }
-        }
         let sample = tables.sample(phase);
         let (s1, c1) = (2.0 * PI * phase).sin_cos();
         let w = 2.0 * PI * phase_rate;
@@ -437,10 +466,40 @@ impl GearboxModel {
                 ck = cn;
             }
         }
-        let x_n = x - e - ew;
-        let v_n = v - e_dot - ew_dot;
+        MeshExcitation {
+            sample,
+            e,
+            e_dot,
+            e_wear: ew,
+            e_wear_dot: ew_dot,
+        }
+    }
+
+    /// Mesh quantities at state `y` for a given excitation, mean stiffness `k_mean` and mesh
+    /// damping `c_mesh` (= [`Self::mesh_damping`] of `k_mean`).
+    #[inline(always)]
+    pub fn mesh_state_at(
+        &self,
+        ex: &MeshExcitation,
+        k_mean: f64,
+        c_mesh: f64,
+        y: &[f64; N_STATE],
+    ) -> MeshState {
+        let sw = &self.switches;
+        let grad = self.mesh_gradient();
+        let mut x = 0.0;
+        let mut v = 0.0;
+        for (g, gr) in grad.iter().enumerate() {
+            let o = Dof::gear_x(g);
+            for (k, &c) in gr.iter().enumerate() {
+                x += c * y[o + k];
+                v += c * y[N_DOF + o + k];
+            }
+        }
+        let x_n = x - ex.e - ex.e_wear;
+        let v_n = v - ex.e_dot - ex.e_wear_dot;
         let k_m = if sw.stiffness_variation {
-            sample.k_m
+            ex.sample.k_m
         } else {
             k_mean
         };
@@ -457,11 +516,11 @@ impl GearboxModel {
         MeshState {
             x_n,
             v_n,
-            force: self.mesh_damping(k_mean) * v_n + k_m * f,
+            force: c_mesh * v_n + k_m * f,
             k_m,
-            e,
-            e_wear: ew,
-            sample,
+            e: ex.e,
+            e_wear: ex.e_wear,
+            sample: ex.sample,
         }
     }
 
@@ -564,8 +623,17 @@ impl ModelAt<'_> {
         let kin = &self.kin;
         let sw = &m.switches;
         let mut q = [0.0; N_DOF];
+        // The RK4 stage nearest t (exact at the stage times τ = 0, h/2, h).
+        let tau = t - kin.t0;
+        let stage = if tau < 0.25 * kin.h {
+            0
+        } else if tau < 0.75 * kin.h {
+            1
+        } else {
+            2
+        };
         // --- mesh ---
-        let ms = self.mesh_state(t, y);
+        let ms = m.mesh_state_at(&kin.stages[stage], kin.k_mean, kin.c_mesh, y);
         let f = ms.force;
         let grad = m.mesh_gradient();
         for (g, gr) in grad.iter().enumerate() {
@@ -612,14 +680,6 @@ impl ModelAt<'_> {
             }
         }
         // --- bearings (cage frame) ---
-        let tau = t - kin.t0;
-        let stage = if tau < 0.25 * kin.h {
-            0
-        } else if tau < 0.75 * kin.h {
-            1
-        } else {
-            2
-        };
         let rot = &kin.cage[stage];
         let mut cage = [[0.0; 3]; 4];
         for (bj, c) in cage.iter_mut().enumerate() {
@@ -643,17 +703,14 @@ impl ModelAt<'_> {
         }
         // --- Newton ---
         dy[..N_DOF].copy_from_slice(&y[N_DOF..]);
-        for bj in 0..4 {
-            let inv = 1.0 / m.bearing_mass[bj];
+        for (bj, &inv) in m.inv_bearing_mass.iter().enumerate() {
             let o = Dof::bearing_x(bj);
             for k in 0..3 {
                 dy[N_DOF + o + k] = q[o + k] * inv;
             }
         }
-        for (g, body) in m.gears.iter().enumerate() {
+        for (g, &[inv_m, inv_d, inv_p]) in m.inv_gear.iter().enumerate() {
             let o = Dof::gear_x(g);
-            let inv_m = 1.0 / body.mass;
-            let inv_d = 1.0 / body.i_d;
             for k in 0..3 {
                 dy[N_DOF + o + k] = q[o + k] * inv_m;
             }
@@ -665,7 +722,7 @@ impl ModelAt<'_> {
             } else {
                 kin.accel * m.ratio
             };
-            dy[N_DOF + o + 5] = q[o + 5] / body.i_p - accel;
+            dy[N_DOF + o + 5] = q[o + 5] * inv_p - accel;
         }
     }
 }

@@ -19,7 +19,7 @@
 use std::f64::consts::PI;
 
 use super::dof::{Dof, N_DOF, N_STATE};
-use super::model::{GearboxModel, MeshState, ModelAt, StepKinematics, Switches};
+use super::model::{GearboxModel, MeshExcitation, MeshState, ModelAt, StepKinematics, Switches};
 use super::rk4::{OdeSystem, Rk4};
 use crate::config::Params;
 use crate::error::DynamicsError;
@@ -200,7 +200,9 @@ impl Simulation {
         self.y[d.vel()]
     }
 
-    fn kinematics(&self, accel: f64) -> StepKinematics {
+    /// The step's kinematics; `with_stages`: also the mesh excitation at the three stage
+    /// times (needed by the right-hand side, not by [`ModelAt::mesh_state`]).
+    fn kinematics(&self, accel: f64, with_stages: bool) -> StepKinematics {
         let h = self.h;
         let mut cage = [[(1.0, 0.0); 2]; 3];
         for (s, rot0) in self.cage.iter().enumerate() {
@@ -218,7 +220,7 @@ impl Simulation {
                 cage[2][s] = (c0, s0);
             }
         }
-        StepKinematics {
+        let mut kin = StepKinematics {
             t0: self.time(),
             h,
             phase0: self.phase,
@@ -226,20 +228,31 @@ impl Simulation {
             accel,
             cage,
             k_mean: self.k_mean,
+            c_mesh: self.model.mesh_damping(self.k_mean),
+            stages: [MeshExcitation::default(); 3],
+        };
+        if with_stages {
+            let zf = self.model.z1 / (2.0 * PI);
+            for (stage, tau) in [0.0, 0.5 * h, h].into_iter().enumerate() {
+                let phase = self.phase + zf * tau * (self.omega + 0.5 * accel * tau);
+                let rate = zf * (self.omega + accel * tau);
+                kin.stages[stage] = self.model.mesh_excitation(&self.tables, phase, rate);
+            }
         }
+        kin
     }
 
     /// The ODE system at the current step (constant commanded speed), e.g. to evaluate the
     /// right-hand side directly.
     pub fn model_at(&self) -> ModelAt<'_> {
-        self.view(0.0)
+        self.view(0.0, true)
     }
 
-    fn view(&self, accel: f64) -> ModelAt<'_> {
+    fn view(&self, accel: f64, with_stages: bool) -> ModelAt<'_> {
         ModelAt {
             model: &self.model,
             tables: &self.tables,
-            kin: self.kinematics(accel),
+            kin: self.kinematics(accel, with_stages),
         }
     }
 
@@ -252,7 +265,7 @@ impl Simulation {
         } else {
             ((self.omega_target - self.omega) / h).clamp(-self.ramp_rate, self.ramp_rate)
         };
-        let kin = self.kinematics(accel);
+        let kin = self.kinematics(accel, true);
         let sys = ModelAt {
             model: &self.model,
             tables: &self.tables,
@@ -307,7 +320,7 @@ impl Simulation {
     /// Accelerations of all DOFs at the current state, m/s² or rad/s² (one RHS evaluation; in
     /// the inertial sense: the nominal-frame acceleration plus the commanded ω̇ for θz).
     pub fn accelerations(&self) -> [f64; N_DOF] {
-        let sys = self.view(0.0);
+        let sys = self.view(0.0, true);
         let mut dy = [0.0; N_STATE];
         sys.rhs(self.time(), &self.y, &mut dy);
         let mut a = [0.0; N_DOF];
@@ -322,7 +335,7 @@ impl Simulation {
 
     /// Mesh quantities at the current state: x_n, ẋ_n, F_m, k_m, e, e_wear.
     pub fn mesh_state(&self) -> MeshState {
-        self.view(0.0).mesh_state(self.time(), &self.y)
+        self.view(0.0, false).mesh_state(self.time(), &self.y)
     }
 
     /// Dynamic mesh displacement x_n, m.
