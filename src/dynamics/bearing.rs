@@ -44,6 +44,7 @@
 //! independent accumulators.
 
 use std::f64::consts::PI;
+use std::mem::MaybeUninit;
 
 use crate::config::BearingParams;
 
@@ -332,7 +333,18 @@ impl BearingSet {
 
     #[inline(always)]
     fn forces_impl<const F: bool>(&self, cage: &[[f64; 3]; 4], out: &mut [Force3; 4]) {
-        let mut d = [0.0; MAX_ROLLERS];
+        // Not zeroed per call (a 1 KB memset was ~5 % of the step): every lane of
+        // 0..n_pad is written below before any is read.
+        let mut scratch = [MaybeUninit::<f64>::uninit(); MAX_ROLLERS];
+        let total = self.bearings[3].offset + self.bearings[3].rollers;
+        for v in &mut scratch[total..self.n_pad] {
+            v.write(0.0);
+        }
+        // SAFETY: f64 and MaybeUninit<f64> have the same layout; lanes total..n_pad were
+        // written just above and lanes 0..total (the bearings' packed ranges, contiguous from
+        // 0) are written by the loop below before the slice is read.
+        let d: &mut [f64] =
+            unsafe { std::slice::from_raw_parts_mut(scratch.as_mut_ptr().cast(), self.n_pad) };
         for (b, brg) in self.bearings.iter().enumerate() {
             let [x, y, z] = cage[b];
             let (xc, yc) = (brg.cos_a * x, brg.cos_a * y);
@@ -346,8 +358,8 @@ impl BearingSet {
             }
         }
         // Padding lanes stay 0 (never read by the reductions).
-        pow_lanes_generic::<F>(&mut d[..self.n_pad]);
-        let p = &d;
+        pow_lanes_generic::<F>(d);
+        let p = &*d;
         for (b, brg) in self.bearings.iter().enumerate() {
             let r = brg.offset..brg.offset + brg.rollers;
             let (pp, cc, ss) = (&p[r.clone()], &self.cos_t[r.clone()], &self.sin_t[r]);

@@ -28,6 +28,9 @@ use crate::gear::mesh::MeshTables;
 /// Relative speed change at which the friction columns are re-evaluated.
 const FRICTION_SPEED_TOLERANCE: f64 = 0.005;
 
+/// (sin, cos) of the cage rotation over τ = h/2 and h within a step, [stage][shaft].
+type CageIncrements = [[(f64, f64); 2]; 2];
+
 /// A running simulation of the 24-DOF model.
 #[derive(Debug, Clone)]
 pub struct Simulation {
@@ -44,6 +47,10 @@ pub struct Simulation {
     ramp_rate: f64,
     /// (cos, sin) of each shaft's cage angle.
     cage: [(f64, f64); 2],
+    /// The cage increments of [`Self::cage_increments`] for the (speed, acceleration) they
+    /// were computed at: at a constant speed every step has the same, so the four `sin_cos`
+    /// per step are computed once.
+    cage_inc: ((f64, f64), CageIncrements),
 }
 
 fn mean_k(tables: &MeshTables) -> f64 {
@@ -76,6 +83,7 @@ impl Simulation {
             omega_target: omega,
             ramp_rate: f64::INFINITY,
             cage: [(1.0, 0.0); 2],
+            cage_inc: ((f64::NAN, f64::NAN), [[(0.0, 1.0); 2]; 2]),
             model,
         };
         if (sim.tables.speed() - omega).abs() > FRICTION_SPEED_TOLERANCE * omega {
@@ -200,6 +208,20 @@ impl Simulation {
         self.y[d.vel()]
     }
 
+    /// (sin, cos) of the cage rotation over τ = h/2 and h, [stage][shaft], for the current
+    /// speed and commanded acceleration `accel`.
+    fn cage_increments(&self, accel: f64) -> CageIncrements {
+        let h = self.h;
+        let mut inc = [[(0.0, 1.0); 2]; 2];
+        for (s, &kappa) in self.model.cage_per_pinion_angle.iter().enumerate() {
+            for (stage, tau) in [(0, 0.5 * h), (1, h)] {
+                let d = kappa * tau * (self.omega + 0.5 * accel * tau);
+                inc[stage][s] = d.sin_cos();
+            }
+        }
+        inc
+    }
+
     /// The step's kinematics; `with_stages`: also the mesh excitation at the three stage
     /// times (needed by the right-hand side, not by [`ModelAt::mesh_state`]).
     fn kinematics(&self, accel: f64, with_stages: bool) -> StepKinematics {
@@ -209,10 +231,13 @@ impl Simulation {
             let (c0, s0) = *rot0;
             cage[0][s] = (c0, s0);
             if self.model.switches.cage_rotation {
-                let kappa = self.model.cage_per_pinion_angle[s];
-                for (stage, tau) in [(1, 0.5 * h), (2, h)] {
-                    let d = kappa * tau * (self.omega + 0.5 * accel * tau);
-                    let (sd, cd) = d.sin_cos();
+                let inc = if self.cage_inc.0 == (self.omega, accel) {
+                    self.cage_inc.1
+                } else {
+                    self.cage_increments(accel)
+                };
+                for stage in 1..3 {
+                    let (sd, cd) = inc[stage - 1][s];
                     cage[stage][s] = (c0 * cd - s0 * sd, s0 * cd + c0 * sd);
                 }
             } else {
@@ -265,6 +290,9 @@ impl Simulation {
         } else {
             ((self.omega_target - self.omega) / h).clamp(-self.ramp_rate, self.ramp_rate)
         };
+        if self.cage_inc.0 != (self.omega, accel) {
+            self.cage_inc = ((self.omega, accel), self.cage_increments(accel));
+        }
         let kin = self.kinematics(accel, true);
         let sys = ModelAt {
             model: &self.model,
