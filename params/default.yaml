@@ -105,6 +105,8 @@ gearbox_sim:
     # ~0.8 kW mesh losses are taken up in ~50 ms), two decades below the lowest elastic mode
     # and the mesh frequency, so it does not colour the vibration.
     speed_regulation_time_constant_s: 0.01
-    # RK4 step: T_m / steps_per_mesh_period at speed_rpm (h = 3.36 us at 5818 rpm); the stiffest
-    # mode (axial bearing nodes, ~19 kHz) has omega h ~ 0.4. Convergence: tests/dynamics.rs.
-    steps_per_mesh_period: 128
+    # RK4 step: T_m / steps_per_mesh_period at speed_rpm (h = 6.71 us at 5818 rpm); the stiffest
+    # mode (axial bearing nodes, ~19 kHz) has omega h ~ 0.8. Convergence (tests/dynamics.rs,
+    # default_step_is_converged): x_n and pinion y within 4e-3 RMS of T_m/128; axial bearing-node
+    # accelerations are ~6 % off (0.4 % at 128): use 128 for axial vibration signals.
+    steps_per_mesh_period: 64

@@ -198,9 +198,9 @@ fn static_deflection_matches_closed_form() {
 #[test]
 fn halving_the_step_changes_the_mesh_displacement_little() {
     // Reference: the same run at h and h/2 (RK4 error O(h⁴)): RMS difference of x_n over
-    // 5 ms against the RMS of its fluctuation (measured at the default T_m/128: 8.4e-3;
-    // T_m/256 vs T_m/512: 1.1e-3, an observed order ≈ 3, limited by the kinks of the
-    // linearly interpolated mesh tables).
+    // 5 ms against the RMS of its fluctuation (measured at T_m/128 vs T_m/256: 5.6e-4, at
+    // 198 N·m; T_m/256 vs T_m/512: RMS difference 1.1e-10 m, an observed order ≈ 2.4. The
+    // default step, T_m/64, is checked by `default_step_is_converged`).
     let run = |steps: &str, every: usize| {
         let p = load(None, &[format!("steps_per_mesh_period={steps}")]).unwrap();
         let mut sim = Simulation::new(&p, tables(false));
@@ -241,6 +241,60 @@ fn halving_the_step_changes_the_mesh_displacement_little() {
         diff / rms
     );
     assert!(diff < 2e-2 * rms, "{diff:e} vs {rms:e}");
+}
+
+#[test]
+fn default_step_is_converged() {
+    // Reference: the default step h = T_m/64 (params/default.yaml) against h/2, healthy and
+    // worn (3e8) tables, over 20 ms from the start: RMS difference of x_n and of the pinion's
+    // lateral y (the quantities the study records) against the RMS of their fluctuation,
+    // tolerance 2e-2 as in `halving_the_step_changes_the_mesh_displacement_little`.
+    // Measured: x_n 4.0e-3 / 4.8e-3, pinion y 2.7e-3 / 2.2e-3 (healthy / worn).
+    // Against T_m/1024 (measured once, not asserted): x_n 3.7e-3 at T_m/64 (8.6e-4 at
+    // T_m/128); radial bearing-node acceleration 7.5e-3 (2.7e-3); axial bearing-node
+    // acceleration 6e-2 (4e-3): the ~19 kHz axial mode (ω h ≈ 0.8) is where T_m/64 is least
+    // accurate.
+    use gearbox_sim::dynamics::Dof;
+    let p = params();
+    assert_eq!(
+        p.dynamics.steps_per_mesh_period, 64,
+        "this test checks the default step"
+    );
+    let run = |steps: u32, every: usize, worn: bool| {
+        let p = load(None, &[format!("steps_per_mesh_period={steps}")]).unwrap();
+        let mut sim = Simulation::new(&p, tables(worn));
+        let n = (20e-3 / sim.step_size()).round() as usize;
+        let mut out = Vec::new();
+        for i in 0..n {
+            sim.step().unwrap();
+            if (i + 1) % every == 0 {
+                out.push([sim.mesh_displacement(), sim.displacement(Dof::G1Y)]);
+            }
+        }
+        out
+    };
+    for worn in [false, true] {
+        let a = run(64, 1, worn);
+        let b = run(128, 2, worn);
+        let len = a.len().min(b.len());
+        for (c, name) in [(0, "x_n"), (1, "pinion y")] {
+            let mean = a[..len].iter().map(|v| v[c]).sum::<f64>() / len as f64;
+            let rms =
+                (a[..len].iter().map(|v| (v[c] - mean).powi(2)).sum::<f64>() / len as f64).sqrt();
+            let diff = (a[..len]
+                .iter()
+                .zip(&b[..len])
+                .map(|(x, y)| (x[c] - y[c]).powi(2))
+                .sum::<f64>()
+                / len as f64)
+                .sqrt();
+            println!(
+                "worn {worn}: {name}: RMS(h − h/2) = {diff:e}, RMS fluctuation {rms:e}, ratio {:e}",
+                diff / rms
+            );
+            assert!(diff < 2e-2 * rms, "{name}: {diff:e} vs {rms:e}");
+        }
+    }
 }
 
 #[test]
