@@ -28,6 +28,6 @@ pub mod config;
 pub mod dynamics;
 pub mod error;
 pub mod gear;
-pub mod study;
 #[cfg(feature = "cli")]
 pub mod plot;
+pub mod study;

@@ -232,7 +232,11 @@ fn colormap(t: f64) -> RGBColor {
         (1.0, [253.0, 231.0, 37.0]),
     ];
     let t = t.clamp(0.0, 1.0);
-    let i = STOPS.iter().rposition(|s| s.0 <= t).unwrap_or(0).min(STOPS.len() - 2);
+    let i = STOPS
+        .iter()
+        .rposition(|s| s.0 <= t)
+        .unwrap_or(0)
+        .min(STOPS.len() - 2);
     let (a, b) = (STOPS[i], STOPS[i + 1]);
     let f = (t - a.0) / (b.0 - a.0);
     let c = |k: usize| (a.1[k] + (b.1[k] - a.1[k]) * f).round() as u8;
@@ -248,12 +252,23 @@ pub fn draw_heatmap(path: &Path, map: &HeatMap<'_>, size: (u32, u32)) -> Result<
     };
     let (nx, ny) = (map.x.len(), map.y.len());
     if nx < 2 || ny < 2 || map.values.len() != nx * ny {
-        return Err(err(format!("heat map needs ≥ 2 × 2 values, got {nx} × {ny}")));
+        return Err(err(format!(
+            "heat map needs ≥ 2 × 2 values, got {nx} × {ny}"
+        )));
     }
-    let vmax = map.values.iter().copied().filter(|v| v.is_finite()).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
+    let vmax = map
+        .values
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite())
+        .fold(0.0, f64::max)
+        .max(f64::MIN_POSITIVE);
     let root = BitMapBackend::new(path, size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-    let caption = format!("{} (colour ∝ √amplitude, max {:.3e} {})", map.title, vmax, map.unit);
+    let caption = format!(
+        "{} (colour ∝ √amplitude, max {:.3e} {})",
+        map.title, vmax, map.unit
+    );
     let mut chart = ChartBuilder::on(&root)
         .caption(caption, ("sans-serif", 20))
         .margin(12)

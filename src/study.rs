@@ -17,8 +17,12 @@
 
 use serde::Serialize;
 
-use crate::analysis::classify::{classify_with_resolution, Classification, ClassifierSettings, Motion};
-use crate::analysis::spectrum::{SidebandReport, SidebandSearch, Spectrum, SpectrumAnalyzer, Window};
+use crate::analysis::classify::{
+    classify_with_resolution, Classification, ClassifierSettings, Motion,
+};
+use crate::analysis::spectrum::{
+    SidebandReport, SidebandSearch, Spectrum, SpectrumAnalyzer, Window,
+};
 use crate::analysis::AnalysisError;
 use crate::config::Params;
 use crate::dynamics::dof::{Dof, N_DOF, N_STATE};
@@ -221,7 +225,9 @@ pub fn lyapunov_exponent(sim: &mut Simulation, periods: usize, d0: f64) -> Resul
         let (a, b) = (*sim.state(), *other.state());
         let d = distance(&a, &b, &w);
         if d == 0.0 || !d.is_finite() {
-            return Err(StudyError::Analysis(AnalysisError::ZeroSeparation { time: sim.time() }));
+            return Err(StudyError::Analysis(AnalysisError::ZeroSeparation {
+                time: sim.time(),
+            }));
         }
         if p >= settle {
             sum += (d / d0).ln();
@@ -267,9 +273,17 @@ pub fn analyse(
     let ptp = crate::gear::summary::peak_to_peak(record.x_n.iter().copied());
     let ptp_v = crate::gear::summary::peak_to_peak(record.v_n.iter().copied());
     let resolution = [SECTION_RESOLUTION * ptp, SECTION_RESOLUTION * ptp_v];
-    let classification = classify_with_resolution(&record.section, lambda_t, &ClassifierSettings::default(), resolution)?;
+    let classification = classify_with_resolution(
+        &record.section,
+        lambda_t,
+        &ClassifierSettings::default(),
+        resolution,
+    )?;
     let size = &classification.attractor_size;
-    let section_spread = [size[0] / ptp.max(f64::MIN_POSITIVE), size[1] / ptp_v.max(f64::MIN_POSITIVE)];
+    let section_spread = [
+        size[0] / ptp.max(f64::MIN_POSITIVE),
+        size[1] / ptp_v.max(f64::MIN_POSITIVE),
+    ];
     let (mut sidebands, mut spectrum, mut dominant) = (None, None, None);
     if with_spectrum {
         let mean = record.x_n.iter().sum::<f64>() / record.x_n.len() as f64;
@@ -314,7 +328,11 @@ pub fn sweep_point(
     let mut sim = Simulation::new(&p, tables.clone());
     let rec = record(&mut sim, settings)?;
     let lambda = if settings.lyapunov_periods > 0 {
-        Some(lyapunov_exponent(&mut sim, settings.lyapunov_periods, settings.lyapunov_d0)?)
+        Some(lyapunov_exponent(
+            &mut sim,
+            settings.lyapunov_periods,
+            settings.lyapunov_d0,
+        )?)
     } else {
         None
     };

@@ -21,30 +21,52 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn is_png(p: &Path) -> bool {
-    std::fs::read(p).map(|b| b.len() > 10_000 && &b[1..4] == b"PNG").unwrap_or(false)
+    std::fs::read(p)
+        .map(|b| b.len() > 10_000 && &b[1..4] == b"PNG")
+        .unwrap_or(false)
 }
 
 #[test]
 fn simulate_healthy_at_the_study_speed() {
     // Study Table 3: healthy gear at 5818 r/min is period-1 with only f_m in the spectrum.
     let out = tmp("sim");
-    let (code, stdout, err) = run(&["simulate", "--duration", "0.4", "--out", out.to_str().unwrap_or_default()]);
+    let (code, stdout, err) = run(&[
+        "simulate",
+        "--duration",
+        "0.4",
+        "--out",
+        out.to_str().unwrap_or_default(),
+    ]);
     assert_eq!(code, 0, "{err}");
     assert!(stdout.contains("motion period-1"), "{stdout}");
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary.json")).expect("JSON");
+    let s: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("summary.json")).expect("summary.json"),
+    )
+    .expect("JSON");
     assert_eq!(s["speed_rpm"].as_f64(), Some(5818.0));
     assert_eq!(s["wear_cycles"].as_f64(), Some(0.0));
     // f_m = z₁ n / 60 = 24 · 5818 / 60.
     assert!((s["mesh_frequency_hz"].as_f64().unwrap_or(0.0) - 2327.2).abs() < 1e-6);
     assert_eq!(s["motion"].as_str(), Some("period-1"));
     assert_eq!(s["period"].as_u64(), Some(1));
-    assert!(s["lyapunov_exponent_per_s"].as_f64().is_some_and(f64::is_finite));
+    assert!(s["lyapunov_exponent_per_s"]
+        .as_f64()
+        .is_some_and(f64::is_finite));
     let ptp = s["peak_to_peak_displacement_m"].as_f64().unwrap_or(-1.0);
     assert!(ptp > 0.0 && ptp < 1e-4, "{ptp}");
-    assert!(s["sideband_interval_hz"].is_null(), "healthy: no sidebands, {}", s["sideband_interval"]);
+    assert!(
+        s["sideband_interval_hz"].is_null(),
+        "healthy: no sidebands, {}",
+        s["sideband_interval"]
+    );
     assert!(s["realtime_factor"].as_f64().is_some_and(|r| r > 0.0));
-    for f in ["time_series.png", "phase_portrait.png", "poincare.png", "spectrum.png", "time_frequency.png"] {
+    for f in [
+        "time_series.png",
+        "phase_portrait.png",
+        "poincare.png",
+        "spectrum.png",
+        "time_frequency.png",
+    ] {
         assert!(is_png(&out.join(f)), "{f}");
     }
 }
@@ -64,8 +86,10 @@ fn sweep_writes_regimes_covering_the_sweep() {
     ]);
     assert_eq!(code, 0, "{err}");
     assert!(stdout.contains("points in"), "{stdout}");
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("regimes.json")).expect("regimes.json")).expect("JSON");
+    let v: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("regimes.json")).expect("regimes.json"),
+    )
+    .expect("JSON");
     let levels = v.as_array().expect("array");
     assert_eq!(levels.len(), 2);
     for l in levels {
@@ -74,21 +98,40 @@ fn sweep_writes_regimes_covering_the_sweep() {
         for p in pts {
             let m = p["motion"].as_str().unwrap_or("");
             assert!(
-                ["period-1", "period-doubling", "quasi-periodic", "chaotic", "unresolved"].contains(&m),
+                [
+                    "period-1",
+                    "period-doubling",
+                    "quasi-periodic",
+                    "chaotic",
+                    "unresolved"
+                ]
+                .contains(&m),
                 "{m}"
             );
-            assert!(p["lyapunov_exponent_per_s"].as_f64().is_some_and(f64::is_finite));
+            assert!(p["lyapunov_exponent_per_s"]
+                .as_f64()
+                .is_some_and(f64::is_finite));
         }
         let ranges = l["ranges"].as_array().expect("ranges");
-        assert_eq!(ranges.first().and_then(|r| r["from_rpm"].as_f64()), Some(5200.0));
-        assert_eq!(ranges.last().and_then(|r| r["to_rpm"].as_f64()), Some(5500.0));
+        assert_eq!(
+            ranges.first().and_then(|r| r["from_rpm"].as_f64()),
+            Some(5200.0)
+        );
+        assert_eq!(
+            ranges.last().and_then(|r| r["to_rpm"].as_f64()),
+            Some(5500.0)
+        );
         for w in ranges.windows(2) {
             assert_eq!(w[0]["to_rpm"], w[1]["from_rpm"], "contiguous ranges");
         }
     }
     let csv = std::fs::read_to_string(out.join("bifurcation.csv")).expect("csv");
     assert!(csv.lines().count() > 2 * 3 * 100);
-    for f in ["bifurcation_healthy.png", "bifurcation_1e8.png", "lyapunov.png"] {
+    for f in [
+        "bifurcation_healthy.png",
+        "bifurcation_1e8.png",
+        "lyapunov.png",
+    ] {
         assert!(is_png(&out.join(f)), "{f}");
     }
 }

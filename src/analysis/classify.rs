@@ -448,10 +448,18 @@ mod tests {
             .collect();
         let s = ClassifierSettings::default();
         let plain = classify(&pts, None, &s).unwrap();
-        assert!(!matches!(plain.motion, Motion::Periodic(_)), "{:?}", plain.motion);
+        assert!(
+            !matches!(plain.motion, Motion::Periodic(_)),
+            "{:?}",
+            plain.motion
+        );
         let floored = classify_with_resolution(&pts, None, &s, [0.04, 0.02]).unwrap();
         assert_eq!(floored.motion, Motion::Periodic(2));
         let fine = classify_with_resolution(&pts, None, &s, [0.001, 0.0005]).unwrap();
-        assert!(!matches!(fine.motion, Motion::Periodic(_)), "{:?}", fine.motion);
+        assert!(
+            !matches!(fine.motion, Motion::Periodic(_)),
+            "{:?}",
+            fine.motion
+        );
     }
 }

@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::Args;
-use gearbox_sim::analysis::stft::stft;
 use gearbox_sim::analysis::spectrum::Window;
+use gearbox_sim::analysis::stft::stft;
 use gearbox_sim::dynamics::simulator::Simulation;
 use gearbox_sim::gear::mesh::MeshModel;
 use gearbox_sim::plot::{draw_heatmap, draw_panels, HeatMap, Panel, Series};
@@ -100,7 +100,10 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
     let lambda = if args.no_lyapunov {
         None
     } else {
-        Some(study::lyapunov_exponent(&mut sim, settings.lyapunov_periods, settings.lyapunov_d0).map_err(run_err)?)
+        Some(
+            study::lyapunov_exponent(&mut sim, settings.lyapunov_periods, settings.lyapunov_d0)
+                .map_err(run_err)?,
+        )
     };
     let a = study::analyse(&rec, lambda, f_m, shafts, true).map_err(run_err)?;
     let spp = study::steps_per_period(&sim).map_err(run_err)?;
@@ -134,7 +137,9 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
     println!(
         "motion {} | λ₁ {} | x_n peak-to-peak {:.2} µm | sidebands {} | real-time factor {:.2}",
         summary.motion,
-        lambda.map(|l| format!("{l:.1} 1/s")).unwrap_or_else(|| "not computed".into()),
+        lambda
+            .map(|l| format!("{l:.1} 1/s"))
+            .unwrap_or_else(|| "not computed".into()),
         summary.peak_to_peak_displacement_m * 1e6,
         summary.sideband_interval,
         summary.realtime_factor
@@ -147,27 +152,65 @@ fn crate_rpm(p: &gearbox_sim::config::Params) -> f64 {
     gearbox_sim::config::rad_per_s_to_rpm(p.operating.pinion_speed)
 }
 
-fn figures(dir: &Path, rec: &study::Record, a: &study::CaseAnalysis, f_m: f64) -> Result<(), gearbox_sim::plot::PlotError> {
+fn figures(
+    dir: &Path,
+    rec: &study::Record,
+    a: &study::CaseAnalysis,
+    f_m: f64,
+) -> Result<(), gearbox_sim::plot::PlotError> {
     let spp = (rec.mesh_period / rec.dt).round() as usize;
     let n = rec.x_n.len();
     let tail = (30 * spp).min(n);
     let t = |k: usize| (rec.t0 + k as f64 * rec.dt) * 1e3;
-    let ts = Panel::new("Dynamic mesh displacement (last 30 mesh periods)", "time (ms)", "x_n (µm)")
-        .with(Series::line("x_n", (n - tail..n).map(|k| (t(k), rec.x_n[k] * 1e6)).collect()));
-    let fm = Panel::new("Mesh force", "time (ms)", "F_m (N)")
-        .with(Series::line("F_m", (n - tail..n).map(|k| (t(k), rec.force[k])).collect()));
-    let py = Panel::new("Pinion lateral displacement", "time (ms)", "y₁ (µm)")
-        .with(Series::line("y₁", (n - tail..n).map(|k| (t(k), rec.pinion_y[k] * 1e6)).collect()));
+    let ts = Panel::new(
+        "Dynamic mesh displacement (last 30 mesh periods)",
+        "time (ms)",
+        "x_n (µm)",
+    )
+    .with(Series::line(
+        "x_n",
+        (n - tail..n).map(|k| (t(k), rec.x_n[k] * 1e6)).collect(),
+    ));
+    let fm = Panel::new("Mesh force", "time (ms)", "F_m (N)").with(Series::line(
+        "F_m",
+        (n - tail..n).map(|k| (t(k), rec.force[k])).collect(),
+    ));
+    let py = Panel::new("Pinion lateral displacement", "time (ms)", "y₁ (µm)").with(Series::line(
+        "y₁",
+        (n - tail..n)
+            .map(|k| (t(k), rec.pinion_y[k] * 1e6))
+            .collect(),
+    ));
     draw_panels(&dir.join("time_series.png"), &[ts, fm, py], 1, (1100, 330))?;
     let portrait = Panel::new("Phase portrait", "x_n (µm)", "dx_n/dt (mm/s)")
-        .with(Series::line("trajectory", (0..n).map(|k| (rec.x_n[k] * 1e6, rec.v_n[k] * 1e3)).collect()))
-        .with(Series::dots("Poincaré points", rec.section.iter().map(|p| (p[0] * 1e6, p[1] * 1e3)).collect()));
+        .with(Series::line(
+            "trajectory",
+            (0..n)
+                .map(|k| (rec.x_n[k] * 1e6, rec.v_n[k] * 1e3))
+                .collect(),
+        ))
+        .with(Series::dots(
+            "Poincaré points",
+            rec.section
+                .iter()
+                .map(|p| (p[0] * 1e6, p[1] * 1e3))
+                .collect(),
+        ));
     let poincare = Panel::new(
-        format!("Poincaré section (once per mesh period): {}", a.classification.motion),
+        format!(
+            "Poincaré section (once per mesh period): {}",
+            a.classification.motion
+        ),
         "x_n (µm)",
         "dx_n/dt (mm/s)",
     )
-    .with(Series::dots("", rec.section.iter().map(|p| (p[0] * 1e6, p[1] * 1e3)).collect()));
+    .with(Series::dots(
+        "",
+        rec.section
+            .iter()
+            .map(|p| (p[0] * 1e6, p[1] * 1e3))
+            .collect(),
+    ));
     draw_panels(&dir.join("phase_portrait.png"), &[portrait], 1, (900, 700))?;
     draw_panels(&dir.join("poincare.png"), &[poincare], 1, (900, 700))?;
     if let Some(s) = &a.spectrum {
@@ -182,16 +225,26 @@ fn figures(dir: &Path, rec: &study::Record, a: &study::CaseAnalysis, f_m: f64) -
         let title = format!(
             "Spectrum of x_n (Hann): f_m = {:.0} Hz, sidebands {}",
             f_m,
-            a.sidebands.as_ref().map(|b| b.dominant.label()).unwrap_or_default()
+            a.sidebands
+                .as_ref()
+                .map(|b| b.dominant.label())
+                .unwrap_or_default()
         );
-        let sp = Panel::new(title, "frequency (Hz)", "amplitude (µm)").with(Series::line("x_n", pts));
+        let sp =
+            Panel::new(title, "frequency (Hz)", "amplitude (µm)").with(Series::line("x_n", pts));
         draw_panels(&dir.join("spectrum.png"), &[sp], 1, (1100, 500))?;
     }
     // Time–frequency map: STFT frames of 8 mesh periods, hop 2 periods, up to 4.5 f_m.
     let frame = (8 * spp).min(n / 2).max(16);
     let mean = rec.x_n.iter().sum::<f64>() / n as f64;
     let centred: Vec<f64> = rec.x_n.iter().map(|v| (v - mean) * 1e6).collect();
-    if let Ok(map) = stft(&centred, 1.0 / rec.dt, frame, (2 * spp).max(1), Window::Hann) {
+    if let Ok(map) = stft(
+        &centred,
+        1.0 / rec.dt,
+        frame,
+        (2 * spp).max(1),
+        Window::Hann,
+    ) {
         let fmax_bin = ((4.5 * f_m) / (1.0 / rec.dt / frame as f64)).ceil() as usize;
         let nb = map.n_bins().min(fmax_bin.max(2));
         let times: Vec<f64> = map.times.iter().map(|t| (rec.t0 + t) * 1e3).collect();

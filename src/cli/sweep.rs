@@ -24,7 +24,12 @@ pub struct SweepArgs {
     #[arg(long, value_name = "FROM:TO:STEP", default_value = "5200:6400:10")]
     pub speed_rpm: String,
     /// Wear levels N_s, comma-separated.
-    #[arg(long, value_name = "N[,N…]", default_value = "0,1e8,2e8,3e8", value_delimiter = ',')]
+    #[arg(
+        long,
+        value_name = "N[,N…]",
+        default_value = "0,1e8,2e8,3e8",
+        value_delimiter = ','
+    )]
     pub wear_cycles: Vec<f64>,
     /// Compute the top Lyapunov exponent at every point (about doubles the time).
     #[arg(long)]
@@ -35,7 +40,11 @@ pub struct SweepArgs {
 }
 
 fn parse_range(text: &str) -> Result<Vec<f64>, CliError> {
-    let bad = |why: &str| CliError::Input(format!("--speed-rpm {text}: {why} (expected FROM:TO:STEP in r/min)"));
+    let bad = |why: &str| {
+        CliError::Input(format!(
+            "--speed-rpm {text}: {why} (expected FROM:TO:STEP in r/min)"
+        ))
+    };
     let parts: Vec<f64> = text
         .split(':')
         .map(|p| p.trim().parse::<f64>())
@@ -44,7 +53,11 @@ fn parse_range(text: &str) -> Result<Vec<f64>, CliError> {
     let [from, to, step] = parts[..] else {
         return Err(bad("not three numbers"));
     };
-    if !(from.is_finite() && to.is_finite() && step.is_finite()) || from <= 0.0 || to < from || step <= 0.0 {
+    if !(from.is_finite() && to.is_finite() && step.is_finite())
+        || from <= 0.0
+        || to < from
+        || step <= 0.0
+    {
         return Err(bad("need 0 < FROM ≤ TO and STEP > 0"));
     }
     let n = ((to - from) / step + 1e-9).floor() as usize + 1;
@@ -94,11 +107,19 @@ pub fn run(args: &SweepArgs) -> Result<(), CliError> {
             args.wear_cycles
         )));
     }
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| CliError::Run(format!("{}: cannot create the directory: {e}", args.out.display())))?;
+    std::fs::create_dir_all(&args.out).map_err(|e| {
+        CliError::Run(format!(
+            "{}: cannot create the directory: {e}",
+            args.out.display()
+        ))
+    })?;
     let started = Instant::now();
     let model = MeshModel::new(&params);
-    let tables: Vec<_> = args.wear_cycles.par_iter().map(|&n| model.tables_for_wear(n)).collect();
+    let tables: Vec<_> = args
+        .wear_cycles
+        .par_iter()
+        .map(|&n| model.tables_for_wear(n))
+        .collect();
     let settings = CaseSettings::sweep(args.lyapunov);
     let jobs: Vec<(usize, f64)> = (0..args.wear_cycles.len())
         .flat_map(|w| speeds.iter().map(move |&s| (w, s)))
@@ -140,7 +161,9 @@ pub fn run(args: &SweepArgs) -> Result<(), CliError> {
                     p.speed_rpm,
                     p.motion.as_str(),
                     p.period.map(|v| v.to_string()).unwrap_or_default(),
-                    p.lyapunov_exponent_per_s.map(|v| v.to_string()).unwrap_or_default(),
+                    p.lyapunov_exponent_per_s
+                        .map(|v| v.to_string())
+                        .unwrap_or_default(),
                     p.peak_to_peak_displacement_m
                 );
             }
@@ -213,7 +236,8 @@ fn plot_level(args: &SweepArgs, n: f64, pts: &[SweepPointResult]) -> Result<(), 
     let title = format!("Bifurcation diagram, N_s = {n:.1e} (Poincaré x_n once per mesh period)");
     let panel = Panel::new(title, "pinion speed (r/min)", "x_n (µm)").with(Series::dots("", dots));
     let name = format!("bifurcation_{}.png", level_tag(n));
-    draw_panels(&args.out.join(name), &[panel], 1, (1200, 650)).map_err(|e| CliError::Run(e.to_string()))
+    draw_panels(&args.out.join(name), &[panel], 1, (1200, 650))
+        .map_err(|e| CliError::Run(e.to_string()))
 }
 
 fn plot_lyapunov(args: &SweepArgs, levels: &[LevelOut]) -> Result<(), CliError> {
@@ -227,7 +251,8 @@ fn plot_lyapunov(args: &SweepArgs, levels: &[LevelOut]) -> Result<(), CliError> 
                 .collect(),
         ));
     }
-    draw_panels(&args.out.join("lyapunov.png"), &[panel], 1, (1200, 600)).map_err(|e| CliError::Run(e.to_string()))
+    draw_panels(&args.out.join("lyapunov.png"), &[panel], 1, (1200, 600))
+        .map_err(|e| CliError::Run(e.to_string()))
 }
 
 fn level_tag(n: f64) -> String {
