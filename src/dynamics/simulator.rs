@@ -19,7 +19,7 @@
 use std::f64::consts::PI;
 
 use super::dof::{Dof, N_DOF, N_STATE};
-use super::model::{GearboxModel, MeshState, ModelAt, StepKinematics, Switches};
+use super::model::{GearboxModel, MeshExcitation, MeshState, ModelAt, StepKinematics, Switches};
 use super::rk4::{OdeSystem, Rk4};
 use crate::config::Params;
 use crate::error::DynamicsError;
@@ -27,6 +27,9 @@ use crate::gear::mesh::MeshTables;
 
 /// Relative speed change at which the friction columns are re-evaluated.
 const FRICTION_SPEED_TOLERANCE: f64 = 0.005;
+
+/// (sin, cos) of the cage rotation over τ = h/2 and h within a step, [stage][shaft].
+type CageIncrements = [[(f64, f64); 2]; 2];
 
 /// A running simulation of the 24-DOF model.
 #[derive(Debug, Clone)]
@@ -46,6 +49,10 @@ pub struct Simulation {
     ramp_rate: f64,
     /// (cos, sin) of each shaft's cage angle.
     cage: [(f64, f64); 2],
+    /// The cage increments of [`Self::cage_increments`] for the (speed, acceleration) they
+    /// were computed at: at a constant speed every step has the same, so the four `sin_cos`
+    /// per step are computed once.
+    cage_inc: ((f64, f64), CageIncrements),
 }
 
 fn mean_k(tables: &MeshTables) -> f64 {
@@ -79,6 +86,7 @@ impl Simulation {
             omega_target: omega,
             ramp_rate: f64::INFINITY,
             cage: [(1.0, 0.0); 2],
+            cage_inc: ((f64::NAN, f64::NAN), [[(0.0, 1.0); 2]; 2]),
             model,
         };
         if (sim.tables.speed() - omega).abs() > FRICTION_SPEED_TOLERANCE * omega {
@@ -203,17 +211,36 @@ impl Simulation {
         self.y[d.vel()]
     }
 
-    fn kinematics(&self, accel: f64) -> StepKinematics {
+    /// (sin, cos) of the cage rotation over τ = h/2 and h, [stage][shaft], for the current
+    /// speed and commanded acceleration `accel`.
+    fn cage_increments(&self, accel: f64) -> CageIncrements {
+        let h = self.h;
+        let mut inc = [[(0.0, 1.0); 2]; 2];
+        for (s, &kappa) in self.model.cage_per_pinion_angle.iter().enumerate() {
+            for (stage, tau) in [(0, 0.5 * h), (1, h)] {
+                let d = kappa * tau * (self.omega + 0.5 * accel * tau);
+                inc[stage][s] = d.sin_cos();
+            }
+        }
+        inc
+    }
+
+    /// The step's kinematics; `with_stages`: also the mesh excitation at the three stage
+    /// times (needed by the right-hand side, not by [`ModelAt::mesh_state`]).
+    fn kinematics(&self, accel: f64, with_stages: bool) -> StepKinematics {
         let h = self.h;
         let mut cage = [[(1.0, 0.0); 2]; 3];
         for (s, rot0) in self.cage.iter().enumerate() {
             let (c0, s0) = *rot0;
             cage[0][s] = (c0, s0);
             if self.model.switches.cage_rotation {
-                let kappa = self.model.cage_per_pinion_angle[s];
-                for (stage, tau) in [(1, 0.5 * h), (2, h)] {
-                    let d = kappa * tau * (self.omega + 0.5 * accel * tau);
-                    let (sd, cd) = d.sin_cos();
+                let inc = if self.cage_inc.0 == (self.omega, accel) {
+                    self.cage_inc.1
+                } else {
+                    self.cage_increments(accel)
+                };
+                for stage in 1..3 {
+                    let (sd, cd) = inc[stage - 1][s];
                     cage[stage][s] = (c0 * cd - s0 * sd, s0 * cd + c0 * sd);
                 }
             } else {
@@ -221,7 +248,7 @@ impl Simulation {
                 cage[2][s] = (c0, s0);
             }
         }
-        StepKinematics {
+        let mut kin = StepKinematics {
             t0: self.time(),
             h,
             phase0: self.phase,
@@ -229,20 +256,31 @@ impl Simulation {
             accel,
             cage,
             k_mean: self.k_mean,
+            c_mesh: self.model.mesh_damping(self.k_mean),
+            stages: [MeshExcitation::default(); 3],
+        };
+        if with_stages {
+            let zf = self.model.z1 / (2.0 * PI);
+            for (stage, tau) in [0.0, 0.5 * h, h].into_iter().enumerate() {
+                let phase = self.phase + zf * tau * (self.omega + 0.5 * accel * tau);
+                let rate = zf * (self.omega + accel * tau);
+                kin.stages[stage] = self.model.mesh_excitation(&self.tables, phase, rate);
+            }
         }
+        kin
     }
 
     /// The ODE system at the current step (constant commanded speed), e.g. to evaluate the
     /// right-hand side directly.
     pub fn model_at(&self) -> ModelAt<'_> {
-        self.view(0.0)
+        self.view(0.0, true)
     }
 
-    fn view(&self, accel: f64) -> ModelAt<'_> {
+    fn view(&self, accel: f64, with_stages: bool) -> ModelAt<'_> {
         ModelAt {
             model: &self.model,
             tables: &self.tables,
-            kin: self.kinematics(accel),
+            kin: self.kinematics(accel, with_stages),
         }
     }
 
@@ -255,7 +293,10 @@ impl Simulation {
         } else {
             ((self.omega_target - self.omega) / h).clamp(-self.ramp_rate, self.ramp_rate)
         };
-        let kin = self.kinematics(accel);
+        if self.cage_inc.0 != (self.omega, accel) {
+            self.cage_inc = ((self.omega, accel), self.cage_increments(accel));
+        }
+        let kin = self.kinematics(accel, true);
         let sys = ModelAt {
             model: &self.model,
             tables: &self.tables,
@@ -334,7 +375,7 @@ impl Simulation {
     /// Accelerations of all DOFs at the current state, m/s² or rad/s² (one RHS evaluation; in
     /// the inertial sense: the nominal-frame acceleration plus the commanded ω̇ for θz).
     pub fn accelerations(&self) -> [f64; N_DOF] {
-        let sys = self.view(0.0);
+        let sys = self.view(0.0, true);
         let mut dy = [0.0; N_STATE];
         sys.rhs(self.time(), &self.y, &mut dy);
         let mut a = [0.0; N_DOF];
@@ -349,7 +390,7 @@ impl Simulation {
 
     /// Mesh quantities at the current state: x_n, ẋ_n, F_m, k_m, e, e_wear.
     pub fn mesh_state(&self) -> MeshState {
-        self.view(0.0).mesh_state(self.time(), &self.y)
+        self.view(0.0, false).mesh_state(self.time(), &self.y)
     }
 
     /// Dynamic mesh displacement x_n, m.
