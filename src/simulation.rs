@@ -92,7 +92,9 @@ impl Telemetry {
         let mut sim = Simulation::new(params, tables);
         let t = &params.telemetry;
         let nominal = sim.step_size();
-        let decimation = ((1.0 / nominal) / t.sample_rate).ceil().max(MIN_DECIMATION as f64) as usize;
+        let decimation = ((1.0 / nominal) / t.sample_rate)
+            .ceil()
+            .max(MIN_DECIMATION as f64) as usize;
         sim.set_step_size(1.0 / (decimation as f64 * t.sample_rate))?;
         let internal_rate = decimation as f64 * t.sample_rate;
         let channels = t
