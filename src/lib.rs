@@ -24,9 +24,12 @@
 //! - [`msgs`]: Rust mirrors of the `gearbox_msgs` interface package (`msg/`).
 //! - [`study`]: the study's experiments on the model — a fixed-speed case and a sweep point
 //!   (pure; the CLI adds files, figures, threads and clocks).
+//! - `bag` (feature `bag`): rosbag2 bags (MCAP, CDR) — a thin edge over the messages.
 //! - `plot` (feature `cli`): PNG figures for the command line.
 
 pub mod analysis;
+#[cfg(feature = "bag")]
+pub mod bag;
 pub mod config;
 pub mod dynamics;
 pub mod error;

@@ -1,0 +1,151 @@
+//! Repair of an interrupted recording: every message that reached the disk is rewritten into
+//! a complete bag (summary, indexes, statistics, `rosbag2` metadata record) with its
+//! `metadata.yaml`, keeping the file split.
+
+use std::path::{Path, PathBuf};
+
+use super::reader::{bag_files, BagReader};
+use super::writer::{BagOptions, BagWriter, TopicId};
+use super::BagError;
+
+/// What a repair did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RepairSummary {
+    /// Files that had no footer (interrupted).
+    pub unfinished_files: Vec<PathBuf>,
+    /// Messages in the repaired bag.
+    pub message_count: u64,
+    /// The repaired bag's files.
+    pub files: Vec<PathBuf>,
+}
+
+fn io(path: &Path, operation: &'static str) -> impl FnOnce(std::io::Error) -> BagError {
+    let path = path.to_path_buf();
+    move |source| BagError::Io {
+        path,
+        operation,
+        source,
+    }
+}
+
+/// Rewrites the bag directory `dir` in place (through a temporary directory beside it, moved
+/// in only once complete). Messages keep their times, topics their schemas and QoS text.
+/// Topics of a file that never got a message are kept too.
+pub fn repair(dir: &Path) -> Result<RepairSummary, BagError> {
+    if !dir.is_dir() {
+        return Err(BagError::NotABag {
+            path: dir.to_path_buf(),
+            reason: "not a directory".into(),
+        });
+    }
+    // Ignore a metadata.yaml: an interrupted recording has none, and a stale one may list
+    // fewer files than there are.
+    let files = bag_files_ignoring_metadata(dir)?;
+    let stem = files
+        .first()
+        .and_then(|f| f.file_stem())
+        .map(|s| s.to_string_lossy().into_owned())
+        .and_then(|s| s.rsplit_once('_').map(|(a, _)| a.to_string()))
+        .unwrap_or_else(|| "rosbag2".to_string());
+    let tmp = dir.with_file_name(format!(
+        ".{}.repair",
+        dir.file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    ));
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp).map_err(io(&tmp, "cannot remove an old repair directory"))?;
+    }
+    let options = BagOptions {
+        file_stem: Some(stem),
+        ..BagOptions::default()
+    };
+    let mut writer = BagWriter::create(&tmp, options)?;
+    let mut ids: Vec<(String, TopicId)> = Vec::new();
+    let mut unfinished = Vec::new();
+    for (i, file) in files.iter().enumerate() {
+        if i > 0 {
+            writer.split()?;
+        }
+        let mut reader = BagReader::open(file)?;
+        for m in reader.by_ref() {
+            let m = m?;
+            let id = match ids.iter().find(|(n, _)| *n == m.topic.name) {
+                Some((_, id)) => *id,
+                None => {
+                    let t = &m.topic;
+                    let id =
+                        writer.add_topic_raw(&t.name, &t.type_name, &t.schema_text, &t.qos_yaml)?;
+                    ids.push((t.name.clone(), id));
+                    id
+                }
+            };
+            writer.write_cdr(id, m.log_time_ns, m.publish_time_ns, &m.data)?;
+        }
+        // Topics announced without any message in this file.
+        for t in reader.topics_of_current_file() {
+            if !ids.iter().any(|(n, _)| *n == t.name) {
+                let id =
+                    writer.add_topic_raw(&t.name, &t.type_name, &t.schema_text, &t.qos_yaml)?;
+                ids.push((t.name.clone(), id));
+            }
+        }
+        unfinished.extend(reader.unfinished_files().iter().cloned());
+    }
+    let summary = writer.finish()?;
+    // Swap in: remove the old files and metadata, move the new ones in.
+    for f in &files {
+        std::fs::remove_file(f).map_err(io(f, "cannot remove"))?;
+    }
+    let meta = dir.join("metadata.yaml");
+    if meta.exists() {
+        std::fs::remove_file(&meta).map_err(io(&meta, "cannot remove"))?;
+    }
+    let mut out_files = Vec::new();
+    for f in &summary.files {
+        let name = f.file_name().unwrap_or_default();
+        let dest = dir.join(name);
+        std::fs::rename(f, &dest).map_err(io(f, "cannot move into the bag directory"))?;
+        out_files.push(dest);
+    }
+    let tmp_meta = tmp.join("metadata.yaml");
+    std::fs::rename(&tmp_meta, &meta)
+        .map_err(io(&tmp_meta, "cannot move into the bag directory"))?;
+    std::fs::remove_dir(&tmp).map_err(io(&tmp, "cannot remove"))?;
+    Ok(RepairSummary {
+        unfinished_files: unfinished,
+        message_count: summary.message_count,
+        files: out_files,
+    })
+}
+
+fn bag_files_ignoring_metadata(dir: &Path) -> Result<Vec<PathBuf>, BagError> {
+    // bag_files reads metadata.yaml when present; list the directory instead.
+    let listing = std::fs::read_dir(dir).map_err(io(dir, "cannot read the bag directory"))?;
+    let has_meta = dir.join("metadata.yaml").exists();
+    if !has_meta {
+        return bag_files(dir);
+    }
+    let mut files: Vec<(u64, PathBuf)> = listing
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "mcap") && p.is_file())
+        .map(|p| {
+            let n = p
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .and_then(|s| s.rsplit('_').next())
+                .and_then(|s| s.parse().ok())
+                .unwrap_or(u64::MAX);
+            (n, p)
+        })
+        .collect();
+    if files.is_empty() {
+        return Err(BagError::NotABag {
+            path: dir.to_path_buf(),
+            reason: "no .mcap file".into(),
+        });
+    }
+    files.sort();
+    Ok(files.into_iter().map(|(_, p)| p).collect())
+}

@@ -1,0 +1,197 @@
+//! `ros2msg` schema text, as rosbag2 (Jazzy) stores it in an MCAP schema record: the root
+//! type's .msg text, then each dependency once (breadth first, in order of first use), each
+//! introduced by a line of exactly 80 `=` and a line `MSG: pkg/Type` (without `/msg/`).
+
+use std::collections::VecDeque;
+
+/// The line between two definitions: exactly 80 `=`.
+pub const SEPARATOR: &str =
+    "================================================================================";
+
+/// `std_msgs/msg/Header`, as shipped by ROS 2 Jazzy.
+pub const STD_MSGS_HEADER: &str = "\
+# Standard metadata for higher-level stamped data types.
+# This is generally used to communicate timestamped data
+# in a particular coordinate frame.
+
+# Two-integer timestamp that is expressed as seconds and nanoseconds.
+builtin_interfaces/Time stamp
+
+# Transform frame with which this data is associated.
+string frame_id
+";
+
+/// `builtin_interfaces/msg/Time`, as shipped by ROS 2 Jazzy.
+pub const BUILTIN_INTERFACES_TIME: &str = "\
+# This message communicates ROS Time defined here:
+# https://design.ros2.org/articles/clock_and_time.html
+
+# The seconds component, valid over all int32 values.
+int32 sec
+
+# The nanoseconds component, valid in the range [0, 1e9), to be added to the seconds component.
+# e.g.
+# The time -1.7 seconds is represented as {sec: -2, nanosec: 3e8}
+# The time 1.7 seconds is represented as {sec: 1, nanosec: 7e8}
+uint32 nanosec
+";
+
+/// Every .msg definition this crate knows: (`pkg/Type`, text).
+const DEFINITIONS: &[(&str, &str)] = &[
+    (
+        "gearbox_msgs/AccelerationBlock",
+        include_str!("../../msg/msg/AccelerationBlock.msg"),
+    ),
+    (
+        "gearbox_msgs/TachoPulses",
+        include_str!("../../msg/msg/TachoPulses.msg"),
+    ),
+    (
+        "gearbox_msgs/GearboxState",
+        include_str!("../../msg/msg/GearboxState.msg"),
+    ),
+    ("std_msgs/Header", STD_MSGS_HEADER),
+    ("builtin_interfaces/Time", BUILTIN_INTERFACES_TIME),
+];
+
+/// `pkg/msg/Type` or `pkg/Type` → `pkg/Type`.
+fn short_name(type_name: &str) -> String {
+    match type_name.split('/').collect::<Vec<_>>().as_slice() {
+        [pkg, "msg", ty] => format!("{pkg}/{ty}"),
+        _ => type_name.to_string(),
+    }
+}
+
+/// The .msg text of a known type (`pkg/msg/Type` or `pkg/Type`).
+pub fn definition(type_name: &str) -> Option<&'static str> {
+    let name = short_name(type_name);
+    DEFINITIONS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, text)| *text)
+}
+
+/// Complex field types of a .msg text, as `pkg/Type`, in order of appearance. A bare
+/// `Type` refers to `own_pkg/Type`; `Header` alone is `std_msgs/Header` (ROS 1 legacy).
+pub fn dependencies(own_pkg: &str, text: &str) -> Vec<String> {
+    const PRIMITIVES: &[&str] = &[
+        "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32",
+        "uint32", "int64", "uint64", "string", "wstring",
+    ];
+    let mut deps = Vec::new();
+    for line in text.lines() {
+        let line = line.split('#').next().unwrap_or("").trim();
+        let Some(ty) = line.split_whitespace().next() else {
+            continue;
+        };
+        // A constant (`int32 X=1`) has `=` in its name; its type is primitive anyway.
+        let base = ty.split('[').next().unwrap_or(ty);
+        let base = base.split("<=").next().unwrap_or(base);
+        if PRIMITIVES.contains(&base) {
+            continue;
+        }
+        let full = if base.contains('/') {
+            short_name(base)
+        } else if base == "Header" {
+            "std_msgs/Header".to_string()
+        } else {
+            format!("{own_pkg}/{base}")
+        };
+        if !deps.contains(&full) {
+            deps.push(full);
+        }
+    }
+    deps
+}
+
+/// The `ros2msg` schema text of `type_name` (`pkg/msg/Type`), or `None` if the type or one of
+/// its dependencies is unknown.
+pub fn ros2msg(type_name: &str) -> Option<String> {
+    let root = short_name(type_name);
+    let mut text = definition(&root)?.to_string();
+    let mut seen = vec![root.clone()];
+    let mut queue: VecDeque<String> = VecDeque::from([root]);
+    while let Some(name) = queue.pop_front() {
+        let pkg = name.split('/').next().unwrap_or("");
+        for dep in dependencies(pkg, definition(&name)?) {
+            if seen.contains(&dep) {
+                continue;
+            }
+            let dep_text = definition(&dep)?;
+            text.push('\n');
+            text.push_str(SEPARATOR);
+            text.push_str("\nMSG: ");
+            text.push_str(&dep);
+            text.push('\n');
+            text.push_str(dep_text);
+            seen.push(dep.clone());
+            queue.push_back(dep);
+        }
+    }
+    Some(text)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msgs::{AccelerationBlock, GearboxState, Header, RosMessage, TachoPulses, Time};
+
+    #[test]
+    fn separator_is_80_equals() {
+        assert_eq!(SEPARATOR.len(), 80);
+        assert!(SEPARATOR.chars().all(|c| c == '='));
+    }
+
+    #[test]
+    fn acceleration_block_schema_has_each_dependency_once() {
+        let s = ros2msg(AccelerationBlock::TYPE_NAME).unwrap();
+        assert!(s.starts_with(include_str!("../../msg/msg/AccelerationBlock.msg")));
+        let sections: Vec<&str> = s.split(&format!("\n{SEPARATOR}\n")).collect();
+        assert_eq!(sections.len(), 3);
+        assert_eq!(
+            sections[1],
+            format!("MSG: std_msgs/Header\n{STD_MSGS_HEADER}")
+        );
+        assert_eq!(
+            sections[2],
+            format!("MSG: builtin_interfaces/Time\n{BUILTIN_INTERFACES_TIME}")
+        );
+        assert!(!s.contains("MSG: std_msgs/msg/"));
+    }
+
+    #[test]
+    fn tacho_pulses_lists_time_once() {
+        // Time is used by the root (a sequence) and by Header: written once, after Header.
+        let s = ros2msg(TachoPulses::TYPE_NAME).unwrap();
+        assert_eq!(s.matches("MSG: builtin_interfaces/Time\n").count(), 1);
+        assert_eq!(s.matches("MSG: ").count(), 2);
+        assert!(
+            s.find("MSG: std_msgs/Header").unwrap()
+                < s.find("MSG: builtin_interfaces/Time").unwrap()
+        );
+    }
+
+    #[test]
+    fn every_message_type_has_a_schema() {
+        for t in [
+            AccelerationBlock::TYPE_NAME,
+            TachoPulses::TYPE_NAME,
+            GearboxState::TYPE_NAME,
+            Header::TYPE_NAME,
+            Time::TYPE_NAME,
+        ] {
+            assert!(ros2msg(t).is_some(), "{t}");
+        }
+        assert_eq!(ros2msg(Time::TYPE_NAME).unwrap(), BUILTIN_INTERFACES_TIME);
+        assert!(ros2msg("gearbox_msgs/msg/Nope").is_none());
+    }
+
+    #[test]
+    fn dependency_parser_handles_arrays_and_bare_names() {
+        let deps = dependencies(
+            "p",
+            "Foo[] a\nq/Bar[<=3] b\nint32 X=1\nHeader h\nstring<=5 s\n# c/D e\n",
+        );
+        assert_eq!(deps, ["p/Foo", "q/Bar", "std_msgs/Header"]);
+    }
+}
