@@ -28,6 +28,12 @@ enum Command {
     Sweep(cli::sweep::SweepArgs),
     /// Print the effective parameters (defaults, file and overrides applied) as a ROS 2 params file.
     Params(cli::ParamArgs),
+    /// rosbag2 bag tools (MCAP storage).
+    #[cfg(feature = "bag")]
+    Bag {
+        #[command(subcommand)]
+        command: cli::bag::BagCommand,
+    },
 }
 
 fn main() -> ExitCode {
@@ -37,6 +43,8 @@ fn main() -> ExitCode {
         Command::Simulate(args) => cli::simulate::run(&args),
         Command::Sweep(args) => cli::sweep::run(&args),
         Command::Params(args) => cli::print_params(&args),
+        #[cfg(feature = "bag")]
+        Command::Bag { command } => cli::bag::run(&command),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -646,3 +646,322 @@ fn check_topic_name(topic: &str) -> Result<(), BagError> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bag::{repair, BagReader};
+    use crate::msgs::{AccelerationBlock, GearboxState, Header, TachoPulses, Time};
+
+    fn tmp(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("gearbox-sim-bag-unit-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        let p = d.join(name);
+        let _ = std::fs::remove_dir_all(&p);
+        p
+    }
+
+    fn accel(i: u64) -> AccelerationBlock {
+        AccelerationBlock {
+            header: Header {
+                stamp: Time::from_nanos(i * 10_000_000),
+                frame_id: "f".repeat((i % 6) as usize),
+            },
+            sensor_id: "s".repeat((i % 5) as usize),
+            sample_rate: 51_200.0,
+            first_sample_index: i * 512,
+            unit: "m/s^2".into(),
+            sensitivity: 0.010_197,
+            samples: (0..(i % 4) * 100)
+                .map(|k| (k as f32).sin() * i as f32)
+                .collect(),
+        }
+    }
+
+    fn tacho(i: u64) -> TachoPulses {
+        TachoPulses {
+            header: Header {
+                stamp: Time::from_nanos(i * 10_000_000 + 1),
+                frame_id: String::new(),
+            },
+            shaft: ["pinion", "wheel", "", "p"][(i % 4) as usize].into(),
+            pulses_per_rev: 1,
+            pulse_times: (0..i % 3).map(|k| Time::from_nanos(i * 1000 + k)).collect(),
+        }
+    }
+
+    /// Writes 300 accel + 300 tacho messages and one empty topic; returns the summary.
+    fn write_bag(dir: &Path, options: BagOptions) -> BagSummary {
+        let mut w = BagWriter::create(dir, options).unwrap();
+        let a = w
+            .add_topic::<AccelerationBlock>("/gearbox/accel", QosProfile::sensor_data())
+            .unwrap();
+        let t = w
+            .add_topic::<TachoPulses>("/gearbox/tacho", QosProfile::reliable(10))
+            .unwrap();
+        w.add_topic::<GearboxState>("/gearbox/state", QosProfile::reliable(1))
+            .unwrap();
+        for i in 0..300u64 {
+            let time = 1_700_000_000_000_000_000 + i * 10_000_000;
+            w.write(a, time, time + 5, &accel(i)).unwrap();
+            w.write(t, time + 1, time + 6, &tacho(i)).unwrap();
+        }
+        w.finish().unwrap()
+    }
+
+    fn read_back(dir: &Path) -> (Vec<AccelerationBlock>, Vec<TachoPulses>, Vec<u64>) {
+        let mut accels = Vec::new();
+        let mut tachos = Vec::new();
+        let mut times = Vec::new();
+        for m in BagReader::open(dir).unwrap() {
+            let m = m.unwrap();
+            times.push(m.log_time_ns);
+            match m.topic.name.as_str() {
+                "/gearbox/accel" => accels.push(m.decode::<AccelerationBlock>().unwrap()),
+                "/gearbox/tacho" => tachos.push(m.decode::<TachoPulses>().unwrap()),
+                other => panic!("unexpected topic {other}"),
+            }
+        }
+        (accels, tachos, times)
+    }
+
+    #[test]
+    fn round_trip_with_each_compression() {
+        for (name, compression, tag) in [
+            ("zstd", Compression::Zstd, "zstd"),
+            ("lz4", Compression::Lz4, "lz4"),
+            ("none", Compression::None, ""),
+        ] {
+            let dir = tmp(&format!("rt-{name}"));
+            let options = BagOptions {
+                compression,
+                chunk_size: 20_000,
+                ..BagOptions::default()
+            };
+            let s = write_bag(&dir, options);
+            assert_eq!(s.message_count, 600);
+            assert_eq!(s.files, [dir.join(format!("rt-{name}_0.mcap"))]);
+            assert_eq!(s.duration_ns, 299 * 10_000_000 + 1);
+            let (a, t, _) = read_back(&dir);
+            assert_eq!(a, (0..300).map(accel).collect::<Vec<_>>(), "{name}");
+            assert_eq!(t, (0..300).map(tacho).collect::<Vec<_>>(), "{name}");
+
+            let bytes = std::fs::read(&s.files[0]).unwrap();
+            // Header record right after the magic: opcode 1, length, then the profile string.
+            assert_eq!(bytes[8], 0x01);
+            assert_eq!(&bytes[17..25], b"\x04\0\0\0ros2");
+            let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary");
+            let stats = summary.stats.as_ref().unwrap();
+            assert_eq!(stats.message_count, 600);
+            assert_eq!(stats.channel_count, 3);
+            assert!(summary.chunk_indexes.len() > 3, "{name}: chunks");
+            assert!(summary.chunk_indexes.iter().all(|c| c.compression == tag));
+            // Chunks holding messages have message indexes (a chunk of only schema and
+            // channel records, written when topics are added, has none).
+            let indexed = summary
+                .chunk_indexes
+                .iter()
+                .filter(|c| !c.message_index_offsets.is_empty());
+            assert!(indexed.count() > 3, "{name}: indexed chunks");
+            assert_eq!(summary.metadata_indexes.len(), 1);
+            assert_eq!(summary.metadata_indexes[0].name, "rosbag2");
+            let meta = std::fs::read_to_string(dir.join("metadata.yaml")).unwrap();
+            for ch in summary.channels.values() {
+                assert_eq!(ch.message_encoding, "cdr");
+                let schema = ch.schema.as_ref().unwrap();
+                assert_eq!(schema.encoding, "ros2msg");
+                assert_eq!(
+                    schema.data.as_ref(),
+                    crate::bag::schema::ros2msg(&schema.name)
+                        .unwrap()
+                        .as_bytes()
+                );
+                // The channel's QoS text is the one in metadata.yaml (indented there).
+                let qos = &ch.metadata["offered_qos_profiles"];
+                let indented: String = qos.lines().map(|l| format!("          {l}\n")).collect();
+                assert!(meta.contains(&indented), "{name}: {}", ch.topic);
+                assert!(ch.metadata.contains_key("topic_type_hash"));
+            }
+        }
+    }
+
+    #[test]
+    fn metadata_yaml_has_the_jazzy_fields() {
+        let dir = tmp("meta");
+        write_bag(&dir, BagOptions::default());
+        let text = std::fs::read_to_string(dir.join("metadata.yaml")).unwrap();
+        let v: serde_json::Value = serde_saphyr::from_str(&text).unwrap();
+        let info = &v["rosbag2_bagfile_information"];
+        assert_eq!(info["version"], 9);
+        assert_eq!(info["storage_identifier"], "mcap");
+        assert_eq!(info["message_count"], 600);
+        assert_eq!(info["ros_distro"], "jazzy");
+        assert_eq!(
+            info["starting_time"]["nanoseconds_since_epoch"],
+            1_700_000_000_000_000_000u64
+        );
+        assert_eq!(info["duration"]["nanoseconds"], 299 * 10_000_000u64 + 1);
+        assert_eq!(info["relative_file_paths"][0], "meta_0.mcap");
+        assert_eq!(info["files"][0]["message_count"], 600);
+        let topics = info["topics_with_message_count"].as_array().unwrap();
+        assert_eq!(topics.len(), 3);
+        assert_eq!(topics[0]["message_count"], 300);
+        assert_eq!(topics[2]["message_count"], 0);
+        let tm = &topics[0]["topic_metadata"];
+        assert_eq!(tm["name"], "/gearbox/accel");
+        assert_eq!(tm["type"], "gearbox_msgs/msg/AccelerationBlock");
+        assert_eq!(tm["serialization_format"], "cdr");
+        let q = &tm["offered_qos_profiles"][0];
+        assert_eq!(q["reliability"], "best_effort");
+        assert_eq!(q["history"], "keep_last");
+        assert_eq!(q["depth"], 5);
+        assert_eq!(q["durability"], "volatile");
+        assert_eq!(info["compression_format"], "");
+    }
+
+    #[test]
+    fn split_by_size_and_duration() {
+        let dir = tmp("split-size");
+        let s = write_bag(
+            &dir,
+            BagOptions {
+                chunk_size: 4_000,
+                max_file_size: Some(30_000),
+                ..BagOptions::default()
+            },
+        );
+        assert!(s.files.len() >= 3, "{} files", s.files.len());
+        for (i, f) in s.files.iter().enumerate() {
+            assert_eq!(f, &dir.join(format!("split-size_{i}.mcap")));
+            let bytes = std::fs::read(f).unwrap();
+            // Each file stands alone: all three channels, its own statistics.
+            let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+            assert_eq!(summary.channels.len(), 3);
+        }
+        let (a, t, times) = read_back(&dir);
+        assert_eq!(a.len(), 300);
+        assert_eq!(t.len(), 300);
+        assert!(
+            times.windows(2).all(|w| w[0] <= w[1]),
+            "file order is time order"
+        );
+
+        let dir = tmp("split-time");
+        let s = write_bag(
+            &dir,
+            BagOptions {
+                max_file_duration_ns: Some(1_000_000_000),
+                ..BagOptions::default()
+            },
+        );
+        // 300 × 10 ms = 3 s of log time: files of 1 s each.
+        assert_eq!(s.files.len(), 3);
+        let text = std::fs::read_to_string(dir.join("metadata.yaml")).unwrap();
+        let v: serde_json::Value = serde_saphyr::from_str(&text).unwrap();
+        let files = v["rosbag2_bagfile_information"]["files"]
+            .as_array()
+            .unwrap();
+        let counts: Vec<u64> = files
+            .iter()
+            .map(|f| f["message_count"].as_u64().unwrap())
+            .collect();
+        assert_eq!(counts, [200, 200, 200]);
+        assert_eq!(read_back(&dir).0, (0..300).map(accel).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn a_cut_file_reads_up_to_the_cut_and_repairs() {
+        let dir = tmp("cut");
+        write_bag(
+            &dir,
+            BagOptions {
+                chunk_size: 10_000,
+                ..BagOptions::default()
+            },
+        );
+        let file = dir.join("cut_0.mcap");
+        let bytes = std::fs::read(&file).unwrap();
+        std::fs::remove_file(dir.join("metadata.yaml")).unwrap();
+        // Cut at several places, including inside the data section's chunks.
+        for frac in [0.3, 0.55, 0.8] {
+            let cut = (bytes.len() as f64 * frac) as usize;
+            std::fs::write(&file, &bytes[..cut]).unwrap();
+            let mut reader = BagReader::open(&dir).unwrap();
+            let msgs: Vec<_> = reader.by_ref().collect::<Result<_, _>>().unwrap();
+            assert!(
+                !msgs.is_empty() && msgs.len() < 600,
+                "{frac}: {}",
+                msgs.len()
+            );
+            assert_eq!(reader.unfinished_files(), [file.clone()]);
+            let n = msgs.len() as u64;
+
+            let r = repair(&dir).unwrap();
+            assert_eq!(r.message_count, n);
+            assert_eq!(r.unfinished_files, [file.clone()]);
+            let (a, t, _) = read_back(&dir);
+            assert_eq!(a.len() + t.len(), n as usize);
+            assert_eq!(a, (0..a.len() as u64).map(accel).collect::<Vec<_>>());
+            assert_eq!(t, (0..t.len() as u64).map(tacho).collect::<Vec<_>>());
+            let repaired = std::fs::read(&file).unwrap();
+            assert!(mcap::Summary::read(&repaired).unwrap().is_some());
+            assert!(dir.join("metadata.yaml").is_file());
+            std::fs::remove_file(dir.join("metadata.yaml")).unwrap();
+        }
+    }
+
+    #[test]
+    fn bad_use_is_an_error_not_a_panic() {
+        let dir = tmp("errors");
+        let mut w = BagWriter::create(&dir, BagOptions::default()).unwrap();
+        let a = w
+            .add_topic::<AccelerationBlock>("/a", QosProfile::sensor_data())
+            .unwrap();
+        assert!(matches!(
+            w.add_topic::<AccelerationBlock>("/a", QosProfile::sensor_data()),
+            Err(BagError::DuplicateTopic { .. })
+        ));
+        for bad in ["a", "/", "/a//b", "/1a", "/a b", "/a-b"] {
+            assert!(
+                matches!(
+                    w.add_topic::<TachoPulses>(bad, QosProfile::sensor_data()),
+                    Err(BagError::BadTopic { .. })
+                ),
+                "{bad}"
+            );
+        }
+        assert!(matches!(
+            w.write(a, 0, 0, &tacho(1)),
+            Err(BagError::TypeMismatch { .. })
+        ));
+        assert!(matches!(
+            w.write_cdr(TopicId(7), 0, 0, &[0, 1, 0, 0]),
+            Err(BagError::UnknownTopic { id: 7 })
+        ));
+        w.write(a, 5, 5, &accel(1)).unwrap();
+        drop(w); // Drop finishes the bag.
+        assert!(dir.join("metadata.yaml").is_file());
+        assert!(matches!(
+            BagWriter::create(&dir, BagOptions::default()),
+            Err(BagError::Exists { .. })
+        ));
+        let m = BagReader::open(&dir).unwrap().next().unwrap().unwrap();
+        assert!(matches!(
+            m.decode::<TachoPulses>(),
+            Err(BagError::TypeMismatch { .. })
+        ));
+        assert_eq!(m.decode::<AccelerationBlock>().unwrap(), accel(1));
+        assert!(matches!(
+            BagReader::open(&tmp("nothing-here")),
+            Err(BagError::NotABag { .. })
+        ));
+        let opts = BagOptions {
+            chunk_size: 0,
+            ..BagOptions::default()
+        };
+        assert!(matches!(
+            BagWriter::create(&tmp("zero"), opts),
+            Err(BagError::Options { .. })
+        ));
+    }
+}

@@ -1,5 +1,7 @@
 //! Command implementations (the CLI edge: files, figures, terminal output).
 
+#[cfg(feature = "bag")]
+pub mod bag;
 pub mod simulate;
 pub mod sweep;
 pub mod tvms;
