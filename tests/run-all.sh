@@ -7,6 +7,11 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+# Python peers for the bag interop test (tests/bag_interop.rs): mcap, mcap-ros2-support, rosbags.
+echo "== python peers (.venv-interop)"
+python3 -m venv .venv-interop && .venv-interop/bin/pip install -q -r tests/interop/requirements.txt
+export GEARBOX_SIM_PYTHON="$PWD/.venv-interop/bin/python"
+
 echo "== cargo test (default features)"
 cargo test --locked
 

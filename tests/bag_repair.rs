@@ -1,0 +1,123 @@
+//! A recording killed with SIGKILL mid-way stays readable by streaming, and `gearbox-sim bag
+//! repair` turns it into a complete bag holding every message that reached the disk.
+
+mod common;
+
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+
+use common::{run, tmp};
+use gearbox_sim::bag::BagReader;
+use gearbox_sim::msgs::{AccelerationBlock, Header, Time};
+
+/// The `i`-th message of `bag record-test-loop` (same formula as src/cli/bag.rs).
+fn expected_block(i: u64) -> AccelerationBlock {
+    AccelerationBlock {
+        header: Header {
+            stamp: Time::from_nanos(i * 1_000_000),
+            frame_id: "x".repeat((i % 5) as usize),
+        },
+        sensor_id: format!("s{i}"),
+        sample_rate: 51_200.0,
+        first_sample_index: i * 64,
+        unit: "m/s^2".into(),
+        sensitivity: 0.010_197,
+        samples: (0..(i % 4) * 16).map(|k| (i * 64 + k) as f32).collect(),
+    }
+}
+
+fn read_all(dir: &std::path::Path) -> (Vec<(u64, AccelerationBlock)>, usize) {
+    let mut reader = BagReader::open(dir).expect("opens");
+    let msgs = reader
+        .by_ref()
+        .map(|m| {
+            let m = m.expect("readable");
+            (
+                m.log_time_ns,
+                m.decode::<AccelerationBlock>().expect("decodes"),
+            )
+        })
+        .collect();
+    (msgs, reader.unfinished_files().len())
+}
+
+fn check_values(msgs: &[(u64, AccelerationBlock)]) {
+    for (i, (t, m)) in msgs.iter().enumerate() {
+        let i = i as u64;
+        assert_eq!(*t, 1_000_000_000 + i * 1_000_000, "log time of message {i}");
+        assert_eq!(m, &expected_block(i), "message {i}");
+    }
+}
+
+#[test]
+fn sigkilled_recording_is_repaired() {
+    let dir = tmp("killed-bag");
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gearbox-sim"))
+        .args(["bag", "record-test-loop"])
+        .arg(&dir)
+        .args(["--chunk-size", "8192", "--max-file-size", "100000"])
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("the recorder starts");
+    let stdout = child.stdout.take().expect("stdout");
+    let mut durable = 0u64;
+    for line in BufReader::new(stdout).lines() {
+        let line = line.expect("a line");
+        if let Some(n) = line.strip_prefix("flushed ") {
+            durable = n.parse().expect("a count");
+            if durable >= 3000 {
+                break;
+            }
+        }
+    }
+    child.kill().expect("SIGKILL"); // std's kill() is SIGKILL on Unix
+    let status = child.wait().expect("reaped");
+    assert!(!status.success());
+    assert!(durable >= 3000);
+    assert!(
+        !dir.join("metadata.yaml").exists(),
+        "killed before finishing"
+    );
+
+    // Streaming read of the unfinished recording: at least what was flushed, in order.
+    let (before, unfinished) = read_all(&dir);
+    assert!(
+        before.len() as u64 >= durable,
+        "{} < {durable}",
+        before.len()
+    );
+    assert_eq!(unfinished, 1, "only the last file is unfinished");
+    check_values(&before);
+    let files_before = std::fs::read_dir(&dir).unwrap().count();
+    assert!(files_before >= 2, "the recording was split");
+
+    let (code, out, err) = run(&["bag", "repair", dir.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains(&format!("{} messages", before.len())), "{out}");
+    assert!(dir.join("metadata.yaml").is_file());
+
+    let (after, unfinished) = read_all(&dir);
+    assert_eq!(unfinished, 0);
+    assert_eq!(after.len(), before.len());
+    check_values(&after);
+    let meta = std::fs::read_to_string(dir.join("metadata.yaml")).unwrap();
+    assert!(
+        meta.contains(&format!("  message_count: {}\n", after.len())),
+        "{meta}"
+    );
+    for i in 0..files_before {
+        assert!(
+            meta.contains(&format!("    - killed-bag_{i}.mcap\n")),
+            "{meta}"
+        );
+    }
+}
+
+#[test]
+fn repair_of_a_missing_directory_is_bad_input() {
+    let (code, _, err) = run(&["bag", "repair", "/nonexistent/bag"]);
+    assert_eq!(code, 2);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("/nonexistent/bag"), "{err}");
+}
