@@ -893,12 +893,12 @@ mod tests {
                 "{frac}: {}",
                 msgs.len()
             );
-            assert_eq!(reader.unfinished_files(), [file.clone()]);
+            assert_eq!(reader.unfinished_files(), std::slice::from_ref(&file));
             let n = msgs.len() as u64;
 
             let r = repair(&dir).unwrap();
             assert_eq!(r.message_count, n);
-            assert_eq!(r.unfinished_files, [file.clone()]);
+            assert_eq!(r.unfinished_files, std::slice::from_ref(&file));
             let (a, t, _) = read_back(&dir);
             assert_eq!(a.len() + t.len(), n as usize);
             assert_eq!(a, (0..a.len() as u64).map(accel).collect::<Vec<_>>());
