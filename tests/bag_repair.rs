@@ -51,7 +51,14 @@ fn check_values(msgs: &[(u64, AccelerationBlock)]) {
 
 #[test]
 fn sigkilled_recording_is_repaired() {
-    let dir = tmp("killed-bag");
+    // Killed right after a flush, and a little later (mid-chunk, maybe mid-write).
+    for (round, delay_ms) in [0u64, 7, 23].into_iter().enumerate() {
+        killed_recording_round(&format!("killed-bag-{round}"), delay_ms);
+    }
+}
+
+fn killed_recording_round(name: &str, delay_ms: u64) {
+    let dir = tmp(name);
     let _ = std::fs::remove_dir_all(&dir);
     let mut child = Command::new(env!("CARGO_BIN_EXE_gearbox-sim"))
         .args(["bag", "record-test-loop"])
@@ -61,8 +68,9 @@ fn sigkilled_recording_is_repaired() {
         .spawn()
         .expect("the recorder starts");
     let stdout = child.stdout.take().expect("stdout");
+    let mut lines = BufReader::new(stdout).lines();
     let mut durable = 0u64;
-    for line in BufReader::new(stdout).lines() {
+    for line in lines.by_ref() {
         let line = line.expect("a line");
         if let Some(n) = line.strip_prefix("flushed ") {
             durable = n.parse().expect("a count");
@@ -71,35 +79,36 @@ fn sigkilled_recording_is_repaired() {
             }
         }
     }
+    std::thread::sleep(std::time::Duration::from_millis(delay_ms));
     child.kill().expect("SIGKILL"); // std's kill() is SIGKILL on Unix
     let status = child.wait().expect("reaped");
-    assert!(!status.success());
-    assert!(durable >= 3000);
+    assert!(!status.success(), "{name}: the recorder was killed");
+    assert!(durable >= 3000, "{name}");
     assert!(
         !dir.join("metadata.yaml").exists(),
-        "killed before finishing"
+        "{name}: killed before finishing"
     );
 
     // Streaming read of the unfinished recording: at least what was flushed, in order.
     let (before, unfinished) = read_all(&dir);
     assert!(
         before.len() as u64 >= durable,
-        "{} < {durable}",
+        "{name}: {} < {durable}",
         before.len()
     );
-    assert_eq!(unfinished, 1, "only the last file is unfinished");
+    assert_eq!(unfinished, 1, "{name}: only the last file is unfinished");
     check_values(&before);
     let files_before = std::fs::read_dir(&dir).unwrap().count();
-    assert!(files_before >= 2, "the recording was split");
+    assert!(files_before >= 2, "{name}: the recording was split");
 
     let (code, out, err) = run(&["bag", "repair", dir.to_str().unwrap()]);
-    assert_eq!(code, 0, "{err}");
+    assert_eq!(code, 0, "{name}: {err}");
     assert!(out.contains(&format!("{} messages", before.len())), "{out}");
     assert!(dir.join("metadata.yaml").is_file());
 
     let (after, unfinished) = read_all(&dir);
-    assert_eq!(unfinished, 0);
-    assert_eq!(after.len(), before.len());
+    assert_eq!(unfinished, 0, "{name}");
+    assert_eq!(after.len(), before.len(), "{name}");
     check_values(&after);
     let meta = std::fs::read_to_string(dir.join("metadata.yaml")).unwrap();
     assert!(
@@ -107,10 +116,7 @@ fn sigkilled_recording_is_repaired() {
         "{meta}"
     );
     for i in 0..files_before {
-        assert!(
-            meta.contains(&format!("    - killed-bag_{i}.mcap\n")),
-            "{meta}"
-        );
+        assert!(meta.contains(&format!("    - {name}_{i}.mcap\n")), "{meta}");
     }
 }
 

@@ -4,7 +4,7 @@
 
 use std::collections::HashMap;
 use std::fs::File;
-use std::io::{BufReader, Read};
+use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -84,6 +84,26 @@ struct FileStream {
     schemas: HashMap<u16, (String, String)>,
     channels: HashMap<u16, Arc<TopicInfo>>,
     saw_footer: bool,
+    /// The file ends with the MCAP end magic (its writer finished it). In a file that does not,
+    /// the first unreadable record is taken as the point where the recording stopped.
+    complete: bool,
+}
+
+/// The 8-byte magic that starts and ends an MCAP file.
+const MCAP_MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
+
+/// Whether the file ends with the MCAP magic.
+fn ends_with_magic(file: &mut File) -> std::io::Result<bool> {
+    let len = file.seek(SeekFrom::End(0))?;
+    if len < 16 {
+        file.seek(SeekFrom::Start(0))?;
+        return Ok(false);
+    }
+    file.seek(SeekFrom::End(-8))?;
+    let mut tail = [0u8; 8];
+    file.read_exact(&mut tail)?;
+    file.seek(SeekFrom::Start(0))?;
+    Ok(&tail == MCAP_MAGIC)
 }
 
 /// The MCAP files of a bag directory: those listed by metadata.yaml if it exists, else every
@@ -193,9 +213,14 @@ impl BagReader {
         };
         let index = self.next_file;
         self.next_file += 1;
-        let file = File::open(&path).map_err(|source| BagError::Io {
+        let mut file = File::open(&path).map_err(|source| BagError::Io {
             path: path.clone(),
             operation: "cannot open the MCAP file",
+            source,
+        })?;
+        let complete = ends_with_magic(&mut file).map_err(|source| BagError::Io {
+            path: path.clone(),
+            operation: "cannot read",
             source,
         })?;
         self.current = Some(FileStream {
@@ -206,6 +231,7 @@ impl BagReader {
             schemas: HashMap::new(),
             channels: HashMap::new(),
             saw_footer: false,
+            complete,
         });
         Ok(true)
     }
@@ -260,6 +286,9 @@ impl FileStream {
             let event = match self.reader.next_event() {
                 None => return Ok(None),
                 Some(Err(mcap::McapError::UnexpectedEof)) => return Err(FileError::Truncated),
+                // An unfinished file may end in a chunk that was being written when the
+                // recorder died: everything before it is good.
+                Some(Err(_)) if !self.complete => return Err(FileError::Truncated),
                 Some(Err(e)) => {
                     let path = self.path.clone();
                     return Err(FileError::Bag(BagError::Mcap { path, source: e }));

@@ -323,7 +323,11 @@ impl BagWriter {
             .library(concat!("gearbox-sim ", env!("CARGO_PKG_VERSION")))
             .compression(self.options.compression.to_mcap())
             // Chunks are closed by this writer (see `write_cdr`), so that each one is flushed.
-            .chunk_size(None);
+            .chunk_size(None)
+            // Build each chunk in memory and append it whole: the file on disk is then always a
+            // prefix of a valid MCAP stream. (Seeking mode writes a placeholder chunk header
+            // and patches it later; a crash in between leaves a chunk readers reject.)
+            .disable_seeking(true);
         if self.options.compression == Compression::Zstd {
             opts = opts.compression_threads(0);
         }
