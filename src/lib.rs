@@ -25,9 +25,12 @@
 //! - [`simulation`]: the model with its sensors, one block of messages at a time (pure).
 //! - [`study`]: the study's experiments on the model — a fixed-speed case and a sweep point
 //!   (pure; the CLI adds files, figures, threads and clocks).
+//! - `bag` (feature `bag`): rosbag2 bags (MCAP, CDR) — a thin edge over the messages.
 //! - `plot` (feature `cli`): PNG figures for the command line.
 
 pub mod analysis;
+#[cfg(feature = "bag")]
+pub mod bag;
 pub mod config;
 pub mod dynamics;
 pub mod error;
