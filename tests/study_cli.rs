@@ -46,6 +46,28 @@ fn simulate_healthy_at_the_study_speed() {
         s["sideband_interval"]
     );
     assert!(s["realtime_factor"].as_f64().is_some_and(|r| r > 0.0));
+    // The bag of every sensor, tachometer and state topic, with continuous sample indices.
+    let mut next_index = std::collections::BTreeMap::new();
+    let mut topics = std::collections::BTreeSet::new();
+    for m in gearbox_sim::bag::reader::BagReader::open(&out.join("bag")).expect("bag opens") {
+        let m = m.expect("message reads");
+        topics.insert(m.topic.name.clone());
+        if m.topic.name.starts_with("/accel/") {
+            let b: gearbox_sim::msgs::AccelerationBlock = m.decode().expect("decodes");
+            let expect = next_index.entry(b.sensor_id.clone()).or_insert(0u64);
+            assert_eq!(b.first_sample_index, *expect, "{}", b.sensor_id);
+            *expect += b.samples.len() as u64;
+            assert!(b.samples.iter().all(|v| v.is_finite()));
+            assert_eq!(b.sample_rate, 51_200.0);
+        }
+    }
+    assert_eq!(topics.len(), 8, "{topics:?}");
+    assert!(topics.contains("/state") && topics.contains("/tacho/pinion"));
+    // 0.4 s at 51.2 kHz in blocks of 512: 40 blocks per sensor.
+    assert!(
+        next_index.values().all(|&n| n == 40 * 512),
+        "{next_index:?}"
+    );
     for f in [
         "time_series.png",
         "phase_portrait.png",

@@ -39,6 +39,9 @@ pub struct SimulateArgs {
     /// Skip the top Lyapunov exponent (halves the run time).
     #[arg(long)]
     pub no_lyapunov: bool,
+    /// Do not record `DIR/bag` (a rosbag2 bag of every sensor, tachometer and state topic).
+    #[arg(long)]
+    pub no_bag: bool,
 }
 
 /// `summary.json`.
@@ -97,7 +100,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         settings.record_periods
     );
     let tables = MeshModel::new(&params).tables_for_wear(wear);
-    let mut sim = Simulation::new(&params, tables);
+    let mut sim = Simulation::new(&params, tables.clone());
     let run_err = |e: study::StudyError| CliError::Run(e.to_string());
     let started = Instant::now();
     let rec = study::record(&mut sim, &settings).map_err(run_err)?;
@@ -150,6 +153,17 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         summary.realtime_factor
     );
     println!("wrote {}/summary.json and figures", args.out.display());
+    #[cfg(feature = "bag")]
+    if !args.no_bag {
+        let dir = args.out.join("bag");
+        let summary = record_bag(&params, tables, args.duration, &dir)?;
+        println!(
+            "wrote the bag {} ({} messages, {} topics)",
+            dir.display(),
+            summary.message_count,
+            summary.topic_message_counts.len()
+        );
+    }
     Ok(())
 }
 
@@ -271,4 +285,77 @@ fn figures(
         draw_heatmap(&dir.join("time_frequency.png"), &heat, (1100, 600))?;
     }
     Ok(())
+}
+
+/// Runs the telemetry (the model with its sensors) for `duration` seconds, faster than real
+/// time, into a rosbag2 bag at `dir` (replacing an earlier one), with a progress bar. The bag
+/// timeline is the simulation clock: every message of a block is logged at the block's end,
+/// when its last sample is due.
+#[cfg(feature = "bag")]
+fn record_bag(
+    params: &gearbox_sim::config::Params,
+    tables: gearbox_sim::gear::mesh::MeshTables,
+    duration: f64,
+    dir: &Path,
+) -> Result<gearbox_sim::bag::writer::BagSummary, CliError> {
+    use gearbox_sim::bag::writer::{BagOptions, BagWriter, QosProfile, TopicId};
+    use gearbox_sim::msgs::{AccelerationBlock, GearboxState, TachoPulses};
+    use gearbox_sim::simulation::{Telemetry, TelemetryMessage};
+    use std::collections::BTreeMap;
+
+    let run = |e: String| CliError::Run(e);
+    if dir.exists() {
+        std::fs::remove_dir_all(dir).map_err(|e| {
+            run(format!(
+                "{}: cannot replace the old bag: {e}",
+                dir.display()
+            ))
+        })?;
+    }
+    let mut tele = Telemetry::new(params, tables).map_err(|e| run(e.to_string()))?;
+    let mut bag = BagWriter::create(dir, BagOptions::default()).map_err(|e| run(e.to_string()))?;
+    let blocks = (duration / tele.block_duration()).ceil().max(1.0) as u64;
+    let bar = indicatif::ProgressBar::new(blocks);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "recording {elapsed_precise} [{bar:40}] {pos}/{len} blocks, eta {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let mut topics: BTreeMap<String, TopicId> = BTreeMap::new();
+    let mut out = Vec::new();
+    let qos = QosProfile::reliable(10);
+    for _ in 0..blocks {
+        out.clear();
+        tele.next_block(&mut out).map_err(|e| run(e.to_string()))?;
+        let t_ns = (tele.simulation().time() * 1e9).round() as u64;
+        for m in &out {
+            // The node's default namespace is `/`: topics as `ros2 bag record` would name them.
+            let topic = format!("/{}", m.topic());
+            let id = match topics.get(&topic) {
+                Some(id) => *id,
+                None => {
+                    let id = match m {
+                        TelemetryMessage::Acceleration(_) => {
+                            bag.add_topic::<AccelerationBlock>(&topic, qos)
+                        }
+                        TelemetryMessage::Tacho(_) => bag.add_topic::<TachoPulses>(&topic, qos),
+                        TelemetryMessage::State(_) => bag.add_topic::<GearboxState>(&topic, qos),
+                    }
+                    .map_err(|e| run(e.to_string()))?;
+                    topics.insert(topic, id);
+                    id
+                }
+            };
+            match m {
+                TelemetryMessage::Acceleration(a) => bag.write(id, t_ns, t_ns, a),
+                TelemetryMessage::Tacho(t) => bag.write(id, t_ns, t_ns, t),
+                TelemetryMessage::State(s) => bag.write(id, t_ns, t_ns, s),
+            }
+            .map_err(|e| run(e.to_string()))?;
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    bag.finish().map_err(|e| run(e.to_string()))
 }
