@@ -127,3 +127,22 @@ gearbox_sim:
       bearing3_radial: {location: bearing3, direction: "y", sensitivity_mv_per_g: 100.0, resonance_frequency_hz: 30000.0, resonance_q: 25.0, high_pass_corner_hz: 0.5, full_scale_g: 50.0, adc_bits: 24, noise_density_ug_per_sqrt_hz: 50.0, seed: 3}
       bearing4_radial: {location: bearing4, direction: "y", sensitivity_mv_per_g: 100.0, resonance_frequency_hz: 30000.0, resonance_q: 25.0, high_pass_corner_hz: 0.5, full_scale_g: 50.0, adc_bits: 24, noise_density_ug_per_sqrt_hz: 50.0, seed: 4}
       bearing1_axial: {location: bearing1, direction: "z", sensitivity_mv_per_g: 100.0, resonance_frequency_hz: 30000.0, resonance_q: 25.0, high_pass_corner_hz: 0.5, full_scale_g: 50.0, adc_bits: 24, noise_density_ug_per_sqrt_hz: 50.0, seed: 5}
+
+    # ---- ROS 2 node (`gearbox-sim run`): pacing, live operating point, recording ---------------
+    # Wall-clock pace: 1 = real time, 2 = twice as fast, 0 = as fast as the model runs (the node
+    # then publishes /clock for use_sim_time subscribers; it does too at any pace other than 1).
+    realtime_factor: 1.0
+    # The pinion speed follows a new speed_rpm set point at this rate (run-ups, coast-downs).
+    speed_ramp_rpm_per_s: 500.0
+    # Accelerated ageing for run-to-failure data: wear cycles N_s added per simulated mesh cycle
+    # (0 = the wear level stays at wear_cycles; 1/pinion_teeth = wear at the true rate).
+    wear_rate: 0.0
+    # QoS reliability of the accel/, tacho/ and state publishers: "reliable" (matches reliable
+    # and best-effort readers) or "best_effort" (ROS 2 sensor-data profile; best-effort readers only).
+    sensor_reliability: "reliable"
+    # Record what is published into a rosbag2 (MCAP) bag under record_dir.
+    record: false
+    record_dir: "bags"                # the bag is record_dir/gearbox_sim_<UTC date-time>
+    record_compression: "zstd"        # zstd, lz4 or none
+    record_split_size_mb: 0.0         # start a new file at this size, MB (0 = never)
+    record_split_duration_s: 0.0      # start a new file after this much bag time, s (0 = never)

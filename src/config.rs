@@ -82,6 +82,15 @@ pub struct RawParams {
     pub block_samples: u32,
     pub tacho_pulses_per_rev: u32,
     pub sensors: BTreeMap<String, RawSensor>,
+    pub realtime_factor: f64,
+    pub speed_ramp_rpm_per_s: f64,
+    pub wear_rate: f64,
+    pub sensor_reliability: String,
+    pub record: bool,
+    pub record_dir: String,
+    pub record_compression: String,
+    pub record_split_size_mb: f64,
+    pub record_split_duration_s: f64,
 }
 
 /// One accelerometer as written in a params file (`sensors: NAME: {…}`).
@@ -261,6 +270,37 @@ pub struct TelemetryParams {
     pub sensors: Vec<SensorSpec>,
 }
 
+/// Chunk compression of a recording.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RecordCompression {
+    Zstd,
+    Lz4,
+    None,
+}
+
+/// Settings of the real-time node (`gearbox-sim run`): pacing, live operating point, recording.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NodeParams {
+    /// Simulated seconds per wall-clock second; 0 = as fast as possible.
+    pub realtime_factor: f64,
+    /// Rate at which the pinion speed follows its set point, rad/s².
+    pub speed_ramp: f64,
+    /// Wear cycles N_s added per simulated mesh cycle, dimensionless (0 = constant wear).
+    pub wear_rate: f64,
+    /// Reliable (true) or best-effort (false) sensor, tacho and state publishers.
+    pub sensor_reliable: bool,
+    /// Record what is published.
+    pub record: bool,
+    /// Directory the recordings go into.
+    pub record_dir: String,
+    /// Chunk compression of the recordings.
+    pub record_compression: RecordCompression,
+    /// Split the recording into a new file at this size, bytes.
+    pub record_split_size: Option<u64>,
+    /// Split the recording into a new file after this much bag time, s.
+    pub record_split_duration: Option<f64>,
+}
+
 /// Validated parameters, all SI.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Params {
@@ -272,6 +312,7 @@ pub struct Params {
     pub operating: Operating,
     pub dynamics: DynamicsParams,
     pub telemetry: TelemetryParams,
+    pub node: NodeParams,
 }
 
 /// rpm → rad/s.
@@ -608,6 +649,7 @@ impl RawParams {
             )?,
         };
         let telemetry = self.validate_telemetry(&c)?;
+        let node = self.validate_node(&c)?;
         let params = Params {
             gear,
             material,
@@ -617,6 +659,7 @@ impl RawParams {
             operating,
             dynamics,
             telemetry,
+            node,
         };
         crate::gear::geometry::GearGeometry::new(&params.gear).map_err(|e| {
             ConfigError::Geometry {
@@ -626,6 +669,76 @@ impl RawParams {
             }
         })?;
         Ok(params)
+    }
+
+    fn validate_node(&self, c: &Check<'_>) -> Result<NodeParams, ConfigError> {
+        let sensor_reliable = match self.sensor_reliability.as_str() {
+            "reliable" => true,
+            "best_effort" => false,
+            other => {
+                return Err(c.err(
+                    "sensor_reliability",
+                    format!("\"{other}\""),
+                    "must be \"reliable\" or \"best_effort\"",
+                ))
+            }
+        };
+        let record_compression = match self.record_compression.as_str() {
+            "zstd" => RecordCompression::Zstd,
+            "lz4" => RecordCompression::Lz4,
+            "none" => RecordCompression::None,
+            other => {
+                return Err(c.err(
+                    "record_compression",
+                    format!("\"{other}\""),
+                    "must be \"zstd\", \"lz4\" or \"none\"",
+                ))
+            }
+        };
+        if self.record_dir.trim().is_empty() {
+            return Err(c.err("record_dir", "\"\"", "must name a directory"));
+        }
+        let split_mb = c.range(
+            "record_split_size_mb",
+            self.record_split_size_mb,
+            0.0,
+            true,
+            1e7,
+            true,
+        )?;
+        let split_s = c.range(
+            "record_split_duration_s",
+            self.record_split_duration_s,
+            0.0,
+            true,
+            1e7,
+            true,
+        )?;
+        Ok(NodeParams {
+            realtime_factor: c.range(
+                "realtime_factor",
+                self.realtime_factor,
+                0.0,
+                true,
+                1000.0,
+                true,
+            )?,
+            speed_ramp: rpm_to_rad_per_s(c.range(
+                "speed_ramp_rpm_per_s",
+                self.speed_ramp_rpm_per_s,
+                0.0,
+                false,
+                1e7,
+                true,
+            )?),
+            wear_rate: c.range("wear_rate", self.wear_rate, 0.0, true, 1e9, true)?,
+            sensor_reliable,
+            record: self.record,
+            record_dir: self.record_dir.clone(),
+            record_compression,
+            record_split_size: (split_mb > 0.0).then(|| (split_mb * 1e6) as u64),
+            record_split_duration: (split_s > 0.0).then_some(split_s),
+        })
     }
 
     fn validate_telemetry(&self, c: &Check<'_>) -> Result<TelemetryParams, ConfigError> {

@@ -38,6 +38,8 @@ pub mod gear;
 pub mod msgs;
 #[cfg(feature = "cli")]
 pub mod plot;
+#[cfg(feature = "ros")]
+pub mod ros;
 pub mod sensor;
 pub mod simulation;
 pub mod study;

@@ -12,12 +12,22 @@ use clap::{Parser, Subcommand};
 #[derive(Debug, Parser)]
 #[command(name = "gearbox-sim", version, about, long_about = None)]
 struct Cli {
+    /// The command; without one, `run` on its defaults (the ROS 2 node).
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The real-time ROS 2 node `gearbox_sim`: accelerometer, tachometer and ground-truth
+    /// topics at sample rate, live speed/wear parameters, recording. Takes the standard ROS 2
+    /// arguments after `--ros-args` (-p name:=value, --params-file FILE, -r __ns:=/ns,
+    /// -r __node:=name).
+    #[cfg(feature = "ros")]
+    Run(cli::run::RunArgs),
+    /// Republish a bag with its original timing, as `ros2 bag play` does.
+    #[cfg(feature = "ros")]
+    Replay(cli::replay::ReplayArgs),
     /// Time-varying mesh stiffness, load sharing, wear and wear transmission error per wear level.
     Tvms(cli::tvms::TvmsArgs),
     /// One fixed-speed run of the 24-DOF model: summary.json and figures (time series, phase
@@ -36,6 +46,36 @@ enum Command {
     },
 }
 
+#[cfg(feature = "ros")]
+type RosArgs = gearbox_sim::ros::args::RosArgs;
+
+#[cfg(feature = "ros")]
+fn split_args() -> (Vec<String>, RosArgs) {
+    let (app, ros) = gearbox_sim::ros::args::split_ros_args(std::env::args().collect());
+    match gearbox_sim::ros::args::parse_ros_args(&ros) {
+        Ok(r) => (app, r),
+        Err(e) => {
+            eprintln!("gearbox-sim: {e}");
+            std::process::exit(2);
+        }
+    }
+}
+
+#[cfg(not(feature = "ros"))]
+fn split_args() -> (Vec<String>, ()) {
+    (std::env::args().collect(), ())
+}
+
+#[cfg(feature = "ros")]
+fn run_node(args: &cli::run::RunArgs, ros: &RosArgs) -> Result<(), cli::CliError> {
+    // rustdds logs a warning per large datagram: keep its log at error unless RUST_LOG says.
+    let _ = env_logger::Builder::from_env(
+        env_logger::Env::default().default_filter_or("warn,rustdds=error,ros2_client=error"),
+    )
+    .try_init();
+    cli::run::run(args, ros)
+}
+
 fn main() -> ExitCode {
     // Like other Unix tools, end quietly when the reader of our output goes away
     // (`gearbox-sim tvms --json | head`), instead of failing to print.
@@ -44,14 +84,26 @@ fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
-    let cli = Cli::parse();
+    // The standard ROS 2 arguments (`--ros-args … [--]`) are rcl's, not clap's.
+    let (app_args, ros_args) = split_args();
+    let cli = Cli::parse_from(app_args);
     let result = match cli.command {
-        Command::Tvms(args) => cli::tvms::run(&args),
-        Command::Simulate(args) => cli::simulate::run(&args),
-        Command::Sweep(args) => cli::sweep::run(&args),
-        Command::Params(args) => cli::print_params(&args),
+        #[cfg(feature = "ros")]
+        None => run_node(&cli::run::RunArgs::default(), &ros_args),
+        #[cfg(not(feature = "ros"))]
+        None => Err(cli::CliError::Input(
+            "no command given (this build has no ROS 2 node); see --help".into(),
+        )),
+        #[cfg(feature = "ros")]
+        Some(Command::Run(args)) => run_node(&args, &ros_args),
+        #[cfg(feature = "ros")]
+        Some(Command::Replay(args)) => cli::replay::run(&args, &ros_args),
+        Some(Command::Tvms(args)) => cli::tvms::run(&args),
+        Some(Command::Simulate(args)) => cli::simulate::run(&args),
+        Some(Command::Sweep(args)) => cli::sweep::run(&args),
+        Some(Command::Params(args)) => cli::print_params(&args),
         #[cfg(feature = "bag")]
-        Command::Bag { command } => cli::bag::run(&command),
+        Some(Command::Bag { command }) => cli::bag::run(&command),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

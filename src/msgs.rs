@@ -119,6 +119,47 @@ ros_message! {
     }
 }
 
+ros_message! {
+    /// `diagnostic_msgs/msg/KeyValue`.
+    KeyValue = "diagnostic_msgs/msg/KeyValue" {
+        key: String => "string",
+        value: String => "string",
+    }
+}
+
+ros_message! {
+    /// `diagnostic_msgs/msg/DiagnosticStatus`: level OK = 0, WARN = 1, ERROR = 2, STALE = 3.
+    DiagnosticStatus = "diagnostic_msgs/msg/DiagnosticStatus" {
+        level: u8 => "byte",
+        name: String => "string",
+        message: String => "string",
+        hardware_id: String => "string",
+        values: Vec<KeyValue> => "diagnostic_msgs/KeyValue[]",
+    }
+}
+
+impl DiagnosticStatus {
+    pub const OK: u8 = 0;
+    pub const WARN: u8 = 1;
+    pub const ERROR: u8 = 2;
+    pub const STALE: u8 = 3;
+}
+
+ros_message! {
+    /// `diagnostic_msgs/msg/DiagnosticArray` (topic `/diagnostics`).
+    DiagnosticArray = "diagnostic_msgs/msg/DiagnosticArray" {
+        header: Header => "std_msgs/Header",
+        status: Vec<DiagnosticStatus> => "diagnostic_msgs/DiagnosticStatus[]",
+    }
+}
+
+ros_message! {
+    /// `rosgraph_msgs/msg/Clock` (topic `/clock`): the simulated time for `use_sim_time` nodes.
+    Clock = "rosgraph_msgs/msg/Clock" {
+        clock: Time => "builtin_interfaces/Time",
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -82,6 +82,7 @@ pub struct Telemetry {
     pulses: [Vec<f64>; 2],
     wear_cycles: f64,
     ratio: f64,
+    time_origin_ns: u64,
 }
 
 impl Telemetry {
@@ -128,6 +129,7 @@ impl Telemetry {
             pulses: [Vec::new(), Vec::new()],
             wear_cycles,
             ratio: params.gear.z1 as f64 / params.gear.z2 as f64,
+            time_origin_ns: 0,
         })
     }
 
@@ -154,6 +156,60 @@ impl Telemetry {
     /// Simulated duration of one block, s.
     pub fn block_duration(&self) -> f64 {
         self.block_samples as f64 / self.sample_rate
+    }
+
+    /// Sets the stamp of simulated time 0, ns (default 0: stamps are simulated time). The node
+    /// sets the wall-clock (ROS) time of its start, so stamps are ROS time.
+    pub fn set_time_origin(&mut self, ns: u64) {
+        self.time_origin_ns = ns;
+    }
+
+    /// The stamp of simulated time `t` (s).
+    pub fn stamp(&self, t: f64) -> Time {
+        Time::from_nanos(self.time_origin_ns + (t.max(0.0) * 1e9).round() as u64)
+    }
+
+    /// The wear level N_s of the mesh tables in use.
+    pub fn wear_cycles(&self) -> f64 {
+        self.wear_cycles
+    }
+
+    /// The sensor names, in output order.
+    pub fn sensor_names(&self) -> impl Iterator<Item = &str> {
+        self.channels.iter().map(|c| c.spec.name.as_str())
+    }
+
+    /// Changes a sensor's output stage while running (see [`PiezoChain::retune`]).
+    pub fn retune_sensor(
+        &mut self,
+        name: &str,
+        config: crate::sensor::piezo::PiezoConfig,
+    ) -> Result<(), TelemetryError> {
+        let ch = self
+            .channels
+            .iter_mut()
+            .find(|c| c.spec.name == name)
+            .ok_or_else(|| TelemetryError::Sensor {
+                sensor: name.to_string(),
+                source: SensorError::Invalid {
+                    name: "name",
+                    value: f64::NAN,
+                    reason: "no such sensor",
+                },
+            })?;
+        ch.chain
+            .retune(config.clone())
+            .map_err(|source| TelemetryError::Sensor {
+                sensor: name.to_string(),
+                source,
+            })?;
+        ch.spec.piezo = config;
+        Ok(())
+    }
+
+    /// Samples clipped at full scale so far, summed over the sensors.
+    pub fn clipped_samples(&self) -> u64 {
+        self.channels.iter().map(|c| c.chain.clipped).sum()
     }
 
     /// Records that the mesh tables now in use are for `wear_cycles` (after a swap).
@@ -195,7 +251,9 @@ impl Telemetry {
             let n = samples.len() as u64;
             out.push(TelemetryMessage::Acceleration(AccelerationBlock {
                 header: Header {
-                    stamp: Time::from_secs(ch.first_time),
+                    stamp: Time::from_nanos(
+                        self.time_origin_ns + (ch.first_time.max(0.0) * 1e9).round() as u64,
+                    ),
                     frame_id: ch.spec.location.clone(),
                 },
                 sensor_id: ch.spec.name.clone(),
@@ -207,7 +265,7 @@ impl Telemetry {
             }));
             ch.next_index += n;
         }
-        let now = Time::from_secs(self.sim.time());
+        let now = self.stamp(self.sim.time());
         for (i, shaft) in ["pinion", "wheel"].iter().enumerate() {
             out.push(TelemetryMessage::Tacho(TachoPulses {
                 header: Header {
@@ -216,7 +274,7 @@ impl Telemetry {
                 },
                 shaft: shaft.to_string(),
                 pulses_per_rev: self.tachos[i].pulses_per_rev(),
-                pulse_times: self.pulses[i].iter().map(|&t| Time::from_secs(t)).collect(),
+                pulse_times: self.pulses[i].iter().map(|&t| self.stamp(t)).collect(),
             }));
         }
         let m = self.sim.mesh_state();

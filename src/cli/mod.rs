@@ -2,6 +2,10 @@
 
 #[cfg(feature = "bag")]
 pub mod bag;
+#[cfg(feature = "ros")]
+pub mod replay;
+#[cfg(feature = "ros")]
+pub mod run;
 pub mod simulate;
 pub mod sweep;
 pub mod tvms;
@@ -52,8 +56,8 @@ pub struct ParamArgs {
 }
 
 impl ParamArgs {
-    /// The layered, not yet validated parameters.
-    pub fn layers(&self) -> Result<ParamLayers, CliError> {
+    /// The defaults with the params file layered over them (no `--set` yet).
+    pub fn layers_without_overrides(&self) -> Result<ParamLayers, CliError> {
         let mut layers = ParamLayers::defaults();
         if let Some(path) = &self.params_file {
             let name = path.display().to_string();
@@ -62,6 +66,12 @@ impl ParamArgs {
             })?;
             layers.apply_file(&name, &text)?;
         }
+        Ok(layers)
+    }
+
+    /// The layered, not yet validated parameters.
+    pub fn layers(&self) -> Result<ParamLayers, CliError> {
+        let mut layers = self.layers_without_overrides()?;
         for s in &self.set {
             layers.apply_override(s)?;
         }

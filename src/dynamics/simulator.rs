@@ -153,6 +153,26 @@ impl Simulation {
         Ok(())
     }
 
+    /// Changes the torque on the pinion shaft T₁ (N·m, finite, > 0) between steps; the
+    /// nominal load on the wheel follows as T₁ z₂/z₁ (the speed regulation takes up the rest).
+    pub fn set_load_torque(&mut self, torque: f64) -> Result<(), DynamicsError> {
+        if !(torque.is_finite() && torque > 0.0) {
+            return Err(DynamicsError::InvalidCommand {
+                name: "torque",
+                value: torque,
+                reason: "must be a finite positive torque in N·m",
+            });
+        }
+        self.model.torque_in = torque;
+        self.model.torque_load = torque / self.model.ratio;
+        Ok(())
+    }
+
+    /// The commanded pinion speed the ramp is heading for, rad/s.
+    pub fn pinion_speed_target(&self) -> f64 {
+        self.omega_target
+    }
+
     /// The RK4 step h, s.
     pub fn step_size(&self) -> f64 {
         self.h

@@ -278,6 +278,63 @@ impl PiezoChain {
         &self.config
     }
 
+    /// Changes the output stage while running: sensitivity (carried in the messages), full
+    /// scale, ADC bits and noise density. The filters keep their state, so the resonance,
+    /// high-pass corner and seed cannot change here (an error names the field).
+    pub fn retune(&mut self, config: PiezoConfig) -> Result<(), SensorError> {
+        let fixed = [
+            (
+                "resonance_frequency",
+                config.resonance_frequency,
+                self.config.resonance_frequency,
+            ),
+            ("resonance_q", config.resonance_q, self.config.resonance_q),
+            (
+                "high_pass_corner",
+                config.high_pass_corner,
+                self.config.high_pass_corner,
+            ),
+            ("seed", config.seed as f64, self.config.seed as f64),
+        ];
+        for (name, new, old) in fixed {
+            if new != old {
+                return Err(SensorError::Invalid {
+                    name,
+                    value: new,
+                    reason: "cannot change while running (the filters hold state)",
+                });
+            }
+        }
+        check(
+            "sensitivity",
+            config.sensitivity,
+            config.sensitivity > 0.0,
+            "must be > 0 V/(m/s²)",
+        )?;
+        check(
+            "full_scale",
+            config.full_scale,
+            config.full_scale > 0.0,
+            "must be > 0 m/s²",
+        )?;
+        check(
+            "adc_bits",
+            config.adc_bits as f64,
+            (8..=32).contains(&config.adc_bits),
+            "must be in [8, 32]",
+        )?;
+        check(
+            "noise_density",
+            config.noise_density,
+            config.noise_density >= 0.0,
+            "must be ≥ 0",
+        )?;
+        self.noise_sigma = config.noise_density * (0.5 * self.output_rate).sqrt();
+        self.lsb = 2.0 * config.full_scale / 2f64.powi(config.adc_bits as i32);
+        self.config = config;
+        Ok(())
+    }
+
     /// Delay from the model to the output (FIR group delay), s.
     pub fn delay(&self) -> f64 {
         self.decimator.delay() / (self.output_rate * self.decimator.factor as f64)

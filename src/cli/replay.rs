@@ -1,0 +1,90 @@
+//! `gearbox-sim replay BAG`: republishes a bag with its original timing.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use clap::Args;
+use gearbox_sim::ros::args::{ros_env, RosArgs};
+use gearbox_sim::ros::replay::{replay, ReplayError, ReplayOptions};
+
+use super::CliError;
+
+#[derive(Debug, Clone, Args)]
+pub struct ReplayArgs {
+    /// A bag directory (metadata.yaml beside NAME_0.mcap) or one .mcap file.
+    pub bag: PathBuf,
+    /// Playback rate: 2 = twice as fast, 0.5 = half speed.
+    #[arg(long, default_value_t = 1.0)]
+    pub rate: f64,
+    /// Start over at the end, until SIGINT/SIGTERM.
+    #[arg(long = "loop")]
+    pub repeat: bool,
+    /// Only these topics (comma-separated or repeated), e.g. `--topics /accel/bearing1_radial`.
+    #[arg(long, value_delimiter = ',', num_args = 1..)]
+    pub topics: Vec<String>,
+    /// Wait this long before the first message, s (lets subscribers match first).
+    #[arg(long, default_value_t = 1.0, value_name = "SECONDS")]
+    pub start_delay: f64,
+}
+
+pub fn run(args: &ReplayArgs, _ros: &RosArgs) -> Result<(), CliError> {
+    if !(args.rate.is_finite() && args.rate > 0.0) {
+        return Err(CliError::Input(format!(
+            "--rate {}: must be a finite positive number",
+            args.rate
+        )));
+    }
+    if !(args.start_delay.is_finite() && args.start_delay >= 0.0) {
+        return Err(CliError::Input(format!(
+            "--start-delay {}: must be a finite number ≥ 0",
+            args.start_delay
+        )));
+    }
+    let env = ros_env(|k| std::env::var(k).ok()).map_err(CliError::Input)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [libc::SIGINT, libc::SIGTERM] {
+        let s = stop.clone();
+        // SAFETY: the handler only sets an atomic flag.
+        unsafe {
+            signal_flag(sig, s);
+        }
+    }
+    let options = ReplayOptions {
+        rate: args.rate,
+        repeat: args.repeat,
+        topics: args.topics.clone(),
+        start_delay: args.start_delay,
+    };
+    let report = replay(&args.bag, &options, &env, stop.clone()).map_err(|e| match e {
+        ReplayError::Ros(m) => CliError::Run(m),
+        other => CliError::Input(other.to_string()),
+    })?;
+    let total: u64 = report.published.values().sum();
+    eprintln!(
+        "gearbox-sim: replayed {total} messages on {} topics ({} loop{}){}",
+        report.published.len(),
+        report.loops,
+        if report.loops == 1 { "" } else { "s" },
+        if stop.load(Ordering::Relaxed) {
+            ", stopped by signal"
+        } else {
+            ""
+        }
+    );
+    Ok(())
+}
+
+static FLAG: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
+
+extern "C" fn on_signal(_: libc::c_int) {
+    if let Some(f) = FLAG.get() {
+        f.store(true, Ordering::Relaxed);
+    }
+}
+
+/// Installs a handler that sets `flag` on `sig`.
+unsafe fn signal_flag(sig: libc::c_int, flag: Arc<AtomicBool>) {
+    let _ = FLAG.set(flag);
+    libc::signal(sig, on_signal as *const () as libc::sighandler_t);
+}

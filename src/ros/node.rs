@@ -1,0 +1,908 @@
+//! The real-time node `gearbox_sim`: the simulation on its own thread, a publisher thread that
+//! sends each block when its last sample is due on the wall clock (absolute deadlines, so no
+//! drift over hours), a mesh-table builder thread for wear and load changes, a recorder thread,
+//! and the ROS side (spinner, parameter services, /diagnostics, signals) on the main thread.
+//! Bounded channels of typed commands run between them (DESIGN.md, rule 14).
+
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender, SyncSender, TryRecvError};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use futures::StreamExt;
+use ros2_client::qos::{Durability, History, WhenFull};
+use ros2_client::{
+    parameters::raw, rcl_interfaces, Context, MessageTypeName, Name, Node, NodeName, NodeOptions,
+    ParameterValue, Publisher, ServiceMapping, ServiceTypeName,
+};
+
+use crate::bag::writer::QosProfile as BagQos;
+use crate::config::{ParamLayers, Params};
+use crate::gear::mesh::{MeshModel, MeshTables};
+use crate::msgs::{
+    AccelerationBlock, Clock, DiagnosticArray, DiagnosticStatus, GearboxState, Header, KeyValue,
+    TachoPulses, Time,
+};
+use crate::ros::args::{DiscoveryRange, RosEnv, ServiceFlavour};
+use crate::ros::params::{raw_descriptor, LiveChange, NodeParameters};
+use crate::ros::recorder::{RecordCommand, RecordState, Recorder};
+use crate::simulation::{Telemetry, TelemetryMessage};
+
+/// The default node name.
+pub const NODE_NAME: &str = crate::config::NODE_NAME;
+
+/// Blocks the simulation may run ahead of the wall clock (the publish queue), 40 ms at defaults.
+pub const QUEUE_BLOCKS: usize = 4;
+
+/// Time from start to the first block's deadline, s: room for the first blocks to be computed.
+const START_LEAD_S: f64 = 0.1;
+
+/// The fewest RK4 steps per mesh period a live speed may leave (accuracy of k_m(t)).
+pub const MIN_STEPS_PER_MESH_PERIOD: f64 = 16.0;
+
+/// How the node is set up.
+pub struct NodeSettings {
+    pub layers: ParamLayers,
+    pub params: Params,
+    /// Namespace, `/` or `/a/b`.
+    pub namespace: String,
+    pub node_name: String,
+    pub env: RosEnv,
+    /// Stop after this much simulated time, s (None: until SIGINT/SIGTERM).
+    pub duration: Option<f64>,
+    /// Topic remaps (from, to), from `-r`.
+    pub remaps: Vec<(String, String)>,
+}
+
+/// Why the node stopped.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StopReason {
+    Duration,
+    Signal(&'static str),
+    /// The model failed (non-finite state, …): nothing after it was published.
+    ModelError(String),
+}
+
+/// What a run did.
+#[derive(Debug, Clone)]
+pub struct RunReport {
+    pub stop: StopReason,
+    pub blocks_published: u64,
+    pub deadline_misses: u64,
+    pub dropped_blocks: u64,
+    pub simulated_s: f64,
+    pub wall_s: f64,
+    /// Latency of publishing behind the deadline, p99 over the run, s.
+    pub publish_lateness_p99_s: f64,
+    pub recording: RecordState,
+}
+
+/// A failure to start.
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    #[error("ROS 2: {0}")]
+    Ros(String),
+    #[error("{0}")]
+    Setup(String),
+}
+
+fn ros_err(e: impl std::fmt::Debug) -> NodeError {
+    NodeError::Ros(format!("{e:?}"))
+}
+
+/// A command for the simulation thread.
+enum SimCommand {
+    Speed(f64),
+    SpeedRamp(f64),
+    LoadTorque(f64),
+    WearCycles(f64),
+    WearRate(f64),
+    Sensor(String, crate::sensor::piezo::PiezoConfig),
+}
+
+/// One computed block.
+struct Block {
+    index: u64,
+    /// Simulated time at the block's end, s.
+    sim_end: f64,
+    messages: Vec<TelemetryMessage>,
+}
+
+/// Counters shared by the threads (for /diagnostics).
+#[derive(Default)]
+struct Stats {
+    blocks_published: AtomicU64,
+    deadline_misses: AtomicU64,
+    dropped_blocks: AtomicU64,
+    /// Simulated time published, ns.
+    sim_published_ns: AtomicU64,
+    /// Wall time the simulation thread spent computing, ns.
+    compute_ns: AtomicU64,
+    /// Simulated time computed, ns.
+    sim_computed_ns: AtomicU64,
+    /// Mesh-table swaps done.
+    table_swaps: AtomicU64,
+    /// Wear level of the tables in use, as f64 bits.
+    wear_bits: AtomicU64,
+    lateness: Mutex<Vec<f64>>,
+    model_error: Mutex<Option<String>>,
+}
+
+fn epoch_ns() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0)
+}
+
+fn full_topic(namespace: &str, rel: &str, remaps: &[(String, String)]) -> String {
+    let full = if rel.starts_with('/') {
+        rel.to_string()
+    } else if namespace == "/" {
+        format!("/{rel}")
+    } else {
+        format!("{namespace}/{rel}")
+    };
+    for (from, to) in remaps {
+        if from == rel || *from == full {
+            return full_topic(namespace, to, &[]);
+        }
+    }
+    full
+}
+
+fn sensor_qos(reliable: bool) -> ros2_client::QosProfile {
+    let q = ros2_client::QosProfile::publisher_default()
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 10 });
+    if reliable {
+        q.reliability_reliable(WhenFull::Wait(Duration::from_millis(2)))
+    } else {
+        q.reliability_best_effort()
+            .history(History::KeepLast { depth: 5 })
+    }
+}
+
+struct Publishers {
+    accel: BTreeMap<String, Publisher<AccelerationBlock>>,
+    tacho: BTreeMap<String, Publisher<TachoPulses>>,
+    state: Publisher<GearboxState>,
+    clock: Option<Publisher<Clock>>,
+    /// Full topic names per relative topic.
+    names: BTreeMap<String, String>,
+}
+
+fn make_topic(
+    node: &mut Node,
+    full: &str,
+    pkg: &str,
+    ty: &str,
+    qos: &ros2_client::QosProfile,
+) -> Result<rustdds::Topic, NodeError> {
+    let name = Name::parse(full).map_err(|e| NodeError::Setup(format!("topic `{full}`: {e:?}")))?;
+    node.create_topic(&name, MessageTypeName::new(pkg, ty), qos)
+        .map_err(ros_err)
+}
+
+fn make_publishers(
+    node: &mut Node,
+    s: &NodeSettings,
+    realtime_factor: f64,
+) -> Result<Publishers, NodeError> {
+    let qos = sensor_qos(s.params.node.sensor_reliable);
+    let mut names = BTreeMap::new();
+    let mut accel = BTreeMap::new();
+    for sensor in &s.params.telemetry.sensors {
+        let rel = format!("accel/{}", sensor.name);
+        let full = full_topic(&s.namespace, &rel, &s.remaps);
+        let t = make_topic(node, &full, "gearbox_msgs", "AccelerationBlock", &qos)?;
+        accel.insert(
+            sensor.name.clone(),
+            node.create_publisher(&t, Some(qos.clone()))
+                .map_err(ros_err)?,
+        );
+        names.insert(rel, full);
+    }
+    let mut tacho = BTreeMap::new();
+    for shaft in ["pinion", "wheel"] {
+        let rel = format!("tacho/{shaft}");
+        let full = full_topic(&s.namespace, &rel, &s.remaps);
+        let t = make_topic(node, &full, "gearbox_msgs", "TachoPulses", &qos)?;
+        tacho.insert(
+            shaft.to_string(),
+            node.create_publisher(&t, Some(qos.clone()))
+                .map_err(ros_err)?,
+        );
+        names.insert(rel, full);
+    }
+    let full = full_topic(&s.namespace, "state", &s.remaps);
+    let t = make_topic(node, &full, "gearbox_msgs", "GearboxState", &qos)?;
+    let state = node
+        .create_publisher(&t, Some(qos.clone()))
+        .map_err(ros_err)?;
+    names.insert("state".into(), full);
+    let clock = if realtime_factor != 1.0 {
+        let q = ros2_client::QosProfile::publisher_default()
+            .history(History::KeepLast { depth: 1 })
+            .reliability_best_effort();
+        let t = make_topic(node, "/clock", "rosgraph_msgs", "Clock", &q)?;
+        Some(
+            node.create_publisher(&t, Some(q.clone()))
+                .map_err(ros_err)?,
+        )
+    } else {
+        None
+    };
+    Ok(Publishers {
+        accel,
+        tacho,
+        state,
+        clock,
+        names,
+    })
+}
+
+/// The simulation thread: computes blocks ahead of the wall clock into the bounded queue.
+#[allow(clippy::too_many_arguments)]
+fn sim_loop(
+    mut tele: Telemetry,
+    mut params: Params,
+    commands: Receiver<SimCommand>,
+    blocks: SyncSender<Block>,
+    build_tx: Sender<(Params, f64)>,
+    built_rx: Receiver<(MeshTables, f64)>,
+    stop: Arc<AtomicBool>,
+    stats: Arc<Stats>,
+    duration: Option<f64>,
+) {
+    let block_duration = tele.block_duration();
+    let total = duration.map(|d| (d / block_duration).ceil().max(1.0) as u64);
+    let mut ramp = params.node.speed_ramp;
+    let mut wear_rate = params.node.wear_rate;
+    let mut wear_target = params.operating.wear_cycles;
+    let mut tables_wear = wear_target;
+    let mut tables_torque = params.operating.load_torque;
+    let mut in_flight = false;
+    let mut index = 0u64;
+    let z1 = params.gear.z1 as f64;
+    stats
+        .wear_bits
+        .store(tables_wear.to_bits(), Ordering::Relaxed);
+    while !stop.load(Ordering::Relaxed) && total.is_none_or(|n| index < n) {
+        loop {
+            match commands.try_recv() {
+                Ok(cmd) => {
+                    let r = match cmd {
+                        SimCommand::Speed(w) => tele.simulation_mut().set_speed_target(w, ramp),
+                        SimCommand::SpeedRamp(r) => {
+                            ramp = r;
+                            let target = tele.simulation().pinion_speed_target();
+                            tele.simulation_mut().set_speed_target(target, ramp)
+                        }
+                        SimCommand::LoadTorque(t) => {
+                            params.operating.load_torque = t;
+                            tele.simulation_mut().set_load_torque(t)
+                        }
+                        SimCommand::WearCycles(n) => {
+                            wear_target = n;
+                            Ok(())
+                        }
+                        SimCommand::WearRate(r) => {
+                            wear_rate = r;
+                            Ok(())
+                        }
+                        SimCommand::Sensor(name, config) => {
+                            if let Err(e) = tele.retune_sensor(&name, config) {
+                                eprintln!("gearbox_sim: {e}");
+                            }
+                            Ok(())
+                        }
+                    };
+                    if let Err(e) = r {
+                        eprintln!("gearbox_sim: command refused by the model: {e}");
+                    }
+                }
+                Err(TryRecvError::Empty) | Err(TryRecvError::Disconnected) => break,
+            }
+        }
+        // New mesh tables, built off this thread, swap in between steps.
+        while let Ok((tables, wear)) = built_rx.try_recv() {
+            tele.simulation_mut().set_tables(tables);
+            tele.set_wear_cycles(wear);
+            tables_wear = wear;
+            in_flight = false;
+            stats.table_swaps.fetch_add(1, Ordering::Relaxed);
+            stats.wear_bits.store(wear.to_bits(), Ordering::Relaxed);
+        }
+        if wear_rate > 0.0 {
+            let mesh_cycles = z1 * tele.simulation().pinion_speed() / (2.0 * std::f64::consts::PI)
+                * block_duration;
+            wear_target += wear_rate * mesh_cycles;
+        }
+        // A set wear level is built exactly; accelerated ageing steps by 1 % (≥ 1e6 cycles).
+        let gap = (wear_target - tables_wear).abs();
+        let wear_due = gap > 0.0 && (wear_rate == 0.0 || gap >= (0.01 * wear_target).max(1e6));
+        let torque_changed = params.operating.load_torque != tables_torque;
+        if !in_flight && (wear_due || torque_changed) {
+            let mut p = params.clone();
+            p.operating.wear_cycles = wear_target;
+            if build_tx.send((p, wear_target)).is_ok() {
+                in_flight = true;
+                tables_torque = params.operating.load_torque;
+            }
+        }
+        let t0 = Instant::now();
+        let mut messages = Vec::with_capacity(tele.sensor_names().count() + 3);
+        if let Err(e) = tele.next_block(&mut messages) {
+            if let Ok(mut m) = stats.model_error.lock() {
+                *m = Some(e.to_string());
+            }
+            break;
+        }
+        let sim_end = tele.simulation().time();
+        stats
+            .compute_ns
+            .fetch_add(t0.elapsed().as_nanos() as u64, Ordering::Relaxed);
+        stats
+            .sim_computed_ns
+            .store((sim_end * 1e9) as u64, Ordering::Relaxed);
+        if blocks
+            .send(Block {
+                index,
+                sim_end,
+                messages,
+            })
+            .is_err()
+        {
+            break;
+        }
+        index += 1;
+    }
+}
+
+/// The publisher thread: sends each block when its last sample is due.
+#[allow(clippy::too_many_arguments)]
+fn publish_loop(
+    pubs: Publishers,
+    blocks: Receiver<Block>,
+    record: Sender<RecordCommand>,
+    recording: Arc<AtomicBool>,
+    stop: Arc<AtomicBool>,
+    stats: Arc<Stats>,
+    t0: Instant,
+    origin_ns: u64,
+    block_duration: f64,
+    realtime_factor: f64,
+) {
+    loop {
+        let block = match blocks.recv_timeout(Duration::from_millis(50)) {
+            Ok(b) => b,
+            Err(RecvTimeoutError::Timeout) => {
+                if stop.load(Ordering::Relaxed) {
+                    break;
+                }
+                continue;
+            }
+            Err(RecvTimeoutError::Disconnected) => break,
+        };
+        if stop.load(Ordering::Relaxed) {
+            break;
+        }
+        if realtime_factor > 0.0 {
+            let due = t0
+                + Duration::from_secs_f64(
+                    (block.index + 1) as f64 * block_duration / realtime_factor,
+                );
+            let now = Instant::now();
+            if now > due {
+                stats.deadline_misses.fetch_add(1, Ordering::Relaxed);
+            } else {
+                std::thread::sleep(due - now);
+            }
+            let late = Instant::now().saturating_duration_since(due).as_secs_f64();
+            if let Ok(mut l) = stats.lateness.lock() {
+                l.push(late);
+            }
+        }
+        let mut failed = false;
+        for m in &block.messages {
+            let r = match m {
+                TelemetryMessage::Acceleration(a) => pubs
+                    .accel
+                    .get(&a.sensor_id)
+                    .map(|p| p.publish(a.clone()).is_ok()),
+                TelemetryMessage::Tacho(t) => pubs
+                    .tacho
+                    .get(&t.shaft)
+                    .map(|p| p.publish(t.clone()).is_ok()),
+                TelemetryMessage::State(s) => Some(pubs.state.publish(s.clone()).is_ok()),
+            };
+            failed |= r != Some(true);
+        }
+        if let Some(c) = &pubs.clock {
+            let _ = c.publish(Clock {
+                clock: Time::from_nanos(origin_ns + (block.sim_end * 1e9).round() as u64),
+            });
+        }
+        if failed {
+            stats.dropped_blocks.fetch_add(1, Ordering::Relaxed);
+        }
+        stats.blocks_published.fetch_add(1, Ordering::Relaxed);
+        stats
+            .sim_published_ns
+            .store((block.sim_end * 1e9) as u64, Ordering::Relaxed);
+        if recording.load(Ordering::Relaxed) {
+            let log_ns = epoch_ns();
+            let named = block
+                .messages
+                .into_iter()
+                .map(|m| {
+                    let topic = pubs
+                        .names
+                        .get(&m.topic())
+                        .cloned()
+                        .unwrap_or_else(|| m.topic());
+                    (topic, m)
+                })
+                .collect();
+            let _ = record.send(RecordCommand::Block(named, log_ns));
+        }
+    }
+}
+
+/// The mesh-table builder thread: (params, wear) in, tables out.
+fn build_loop(requests: Receiver<(Params, f64)>, built: Sender<(MeshTables, f64)>) {
+    for (params, wear) in requests {
+        let tables = MeshModel::new(&params).tables_for_wear(wear);
+        if built.send((tables, wear)).is_err() {
+            break;
+        }
+    }
+}
+
+fn p99(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    v[((v.len() as f64 * 0.99).ceil() as usize).clamp(1, v.len()) - 1]
+}
+
+fn kv(key: &str, value: impl ToString) -> KeyValue {
+    KeyValue {
+        key: key.to_string(),
+        value: value.to_string(),
+    }
+}
+
+/// Runs the node until the duration, a signal or a model error; the bag is finalised.
+pub fn run(settings: NodeSettings, mut log: impl FnMut(&str)) -> Result<RunReport, NodeError> {
+    let realtime_factor = settings.params.node.realtime_factor;
+    // The participant: loopback only when the environment says so.
+    let mut builder = rustdds::DomainParticipantBuilder::new(settings.env.domain_id);
+    if settings.env.range == DiscoveryRange::Localhost {
+        builder = builder.with_only_networks([std::net::IpAddr::from([127, 0, 0, 1])]);
+    }
+    let participant = builder.build().map_err(ros_err)?;
+    let context = Context::from_domain_participant(participant).map_err(ros_err)?;
+    let options = NodeOptions::new()
+        .enable_rosout(true)
+        .start_parameter_services(false);
+    let node_name = NodeName::new(&settings.namespace, &settings.node_name)
+        .map_err(|e| NodeError::Setup(format!("node name: {e:?}")))?;
+    let mut node = context.new_node(node_name, options).map_err(ros_err)?;
+    let fqn = node.fully_qualified_name();
+
+    // Parameters and their services, in the request mapping of the ROS 2 middleware in use.
+    let mut parameters = NodeParameters::new(settings.layers.clone(), settings.params.clone());
+    let mapping = match settings.env.flavour {
+        ServiceFlavour::FastDds => ServiceMapping::Enhanced,
+        ServiceFlavour::Cyclone => ServiceMapping::Cyclone,
+    };
+    let service_qos = ros2_client::QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::DEFAULT)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 1000 });
+    macro_rules! server {
+        ($name:literal, $ty:literal, $req:ty, $resp:ty) => {
+            node.create_server::<$req, $resp>(
+                mapping,
+                &Name::parse(&format!("{fqn}/{}", $name))
+                    .map_err(|e| NodeError::Setup(format!("service name: {e:?}")))?,
+                &ServiceTypeName::new("rcl_interfaces", $ty),
+                service_qos.clone(),
+                service_qos.clone(),
+            )
+            .map_err(ros_err)?
+        };
+    }
+    let get_server = server!(
+        "get_parameters",
+        "GetParameters",
+        rcl_interfaces::GetParametersRequest,
+        rcl_interfaces::GetParametersResponse
+    );
+    let types_server = server!(
+        "get_parameter_types",
+        "GetParameterTypes",
+        rcl_interfaces::GetParameterTypesRequest,
+        rcl_interfaces::GetParameterTypesResponse
+    );
+    let set_server = server!(
+        "set_parameters",
+        "SetParameters",
+        rcl_interfaces::SetParametersRequest,
+        rcl_interfaces::SetParametersResponse
+    );
+    let atomic_server = server!(
+        "set_parameters_atomically",
+        "SetParametersAtomically",
+        rcl_interfaces::SetParametersRequest,
+        rcl_interfaces::SetParametersAtomicallyResponse
+    );
+    let list_server = server!(
+        "list_parameters",
+        "ListParameters",
+        rcl_interfaces::ListParametersRequest,
+        rcl_interfaces::ListParametersResponse
+    );
+    let describe_server = server!(
+        "describe_parameters",
+        "DescribeParameters",
+        rcl_interfaces::DescribeParametersRequest,
+        rcl_interfaces::DescribeParametersResponse
+    );
+    let events_topic = context.get_parameter_events_topic();
+    let events: Publisher<raw::ParameterEvent> = node
+        .create_publisher(&events_topic, None)
+        .map_err(ros_err)?;
+    let diag_qos = ros2_client::QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::DEFAULT)
+        .history(History::KeepLast { depth: 10 });
+    let diag_topic = make_topic(
+        &mut node,
+        "/diagnostics",
+        "diagnostic_msgs",
+        "DiagnosticArray",
+        &diag_qos,
+    )?;
+    let diagnostics: Publisher<DiagnosticArray> = node
+        .create_publisher(&diag_topic, Some(diag_qos.clone()))
+        .map_err(ros_err)?;
+    let pubs = make_publishers(&mut node, &settings, realtime_factor)?;
+    let logger = node.logging_handle();
+
+    // The simulation, with stamps in ROS (wall-clock) time from the first block's start.
+    let params = settings.params.clone();
+    let tables = MeshModel::new(&params).tables_for_wear(params.operating.wear_cycles);
+    let mut tele = Telemetry::new(&params, tables).map_err(|e| NodeError::Setup(e.to_string()))?;
+    let block_duration = tele.block_duration();
+    let step = tele.simulation().step_size();
+    let max_speed =
+        2.0 * std::f64::consts::PI / (params.gear.z1 as f64 * MIN_STEPS_PER_MESH_PERIOD * step);
+    let lead = Duration::from_secs_f64(START_LEAD_S);
+    let t0 = Instant::now() + lead;
+    let origin_ns = epoch_ns() + lead.as_nanos() as u64;
+    tele.set_time_origin(origin_ns);
+
+    let stop = Arc::new(AtomicBool::new(false));
+    let stats = Arc::new(Stats::default());
+    let (cmd_tx, cmd_rx) = mpsc::channel::<SimCommand>();
+    let (block_tx, block_rx) = mpsc::sync_channel::<Block>(QUEUE_BLOCKS);
+    let (build_tx, build_rx) = mpsc::channel::<(Params, f64)>();
+    let (built_tx, built_rx) = mpsc::channel::<(MeshTables, f64)>();
+    let bag_qos = if params.node.sensor_reliable {
+        BagQos::reliable(10)
+    } else {
+        BagQos::sensor_data()
+    };
+    let recorder = Recorder::spawn(params.node.clone(), bag_qos)
+        .map_err(|e| NodeError::Setup(format!("recorder thread: {e}")))?;
+    let recording = Arc::new(AtomicBool::new(false));
+    if params.node.record {
+        let _ = recorder.sender().send(RecordCommand::Start);
+        recording.store(true, Ordering::Relaxed);
+    }
+
+    let spawn = |name: &str| std::thread::Builder::new().name(name.to_string());
+    let builder_thread = spawn("tables")
+        .spawn(move || build_loop(build_rx, built_tx))
+        .map_err(|e| NodeError::Setup(e.to_string()))?;
+    let sim_thread = {
+        let (stop, stats, p) = (stop.clone(), stats.clone(), params.clone());
+        let duration = settings.duration;
+        spawn("simulation")
+            .spawn(move || {
+                sim_loop(
+                    tele, p, cmd_rx, block_tx, build_tx, built_rx, stop, stats, duration,
+                )
+            })
+            .map_err(|e| NodeError::Setup(e.to_string()))?
+    };
+    let pub_thread = {
+        let (stop, stats, rec, recording) = (
+            stop.clone(),
+            stats.clone(),
+            recorder.sender(),
+            recording.clone(),
+        );
+        spawn("publisher")
+            .spawn(move || {
+                publish_loop(
+                    pubs,
+                    block_rx,
+                    rec,
+                    recording,
+                    stop,
+                    stats,
+                    t0,
+                    origin_ns,
+                    block_duration,
+                    realtime_factor,
+                )
+            })
+            .map_err(|e| NodeError::Setup(e.to_string()))?
+    };
+    let started = Instant::now();
+    log(&format!(
+        "node {fqn} on ROS domain {} ({}), parameter services for {}; {} sensors at {} Hz, blocks of {} samples; realtime_factor {}",
+        settings.env.domain_id,
+        match settings.env.range {
+            DiscoveryRange::Localhost => "localhost only",
+            DiscoveryRange::Subnet => "subnet",
+        },
+        match settings.env.flavour {
+            ServiceFlavour::FastDds => "rmw_fastrtps_cpp (Enhanced mapping)",
+            ServiceFlavour::Cyclone => "rmw_cyclonedds_cpp (Cyclone mapping)",
+        },
+        params.telemetry.sensors.len(),
+        params.telemetry.sample_rate,
+        params.telemetry.block_samples,
+        realtime_factor,
+    ));
+    ros2_client::rosout!(
+        logger,
+        ros2_client::ros2::LogLevel::Info,
+        "gearbox_sim started: {} sensors at {} Hz",
+        params.telemetry.sensors.len(),
+        params.telemetry.sample_rate
+    );
+
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| NodeError::Setup(format!("async runtime: {e}")))?;
+    let spinner = node.spinner().map_err(ros_err)?;
+    let sim_done = || sim_thread.is_finished();
+    let stop_reason = runtime.block_on(async {
+        let _spin = tokio::spawn(spinner.spin());
+        let mut get_s = get_server.receive_request_stream();
+        let mut types_s = types_server.receive_request_stream();
+        let mut set_s = set_server.receive_request_stream();
+        let mut atomic_s = atomic_server.receive_request_stream();
+        let mut list_s = list_server.receive_request_stream();
+        let mut describe_s = describe_server.receive_request_stream();
+        let mut tick = tokio::time::interval(Duration::from_secs(1));
+        let mut poll = tokio::time::interval(Duration::from_millis(20));
+        let (mut sigint, mut sigterm) = match (
+            tokio::signal::unix::signal(tokio::signal::unix::SignalKind::interrupt()),
+            tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()),
+        ) {
+            (Ok(a), Ok(b)) => (a, b),
+            _ => return StopReason::ModelError("cannot install the SIGINT/SIGTERM handlers".into()),
+        };
+        let mut last = (Instant::now(), 0u64);
+        let apply = |parameters: &mut NodeParameters, name: &str, value: ParameterValue| -> raw::SetParametersResult {
+            if name == "speed_rpm" {
+                let rpm = match value {
+                    ParameterValue::Double(x) => Some(x),
+                    ParameterValue::Integer(i) => Some(i as f64),
+                    _ => None,
+                };
+                if let Some(rpm) = rpm {
+                    let w = rpm * 2.0 * std::f64::consts::PI / 60.0;
+                    if w > max_speed {
+                        return raw::SetParametersResult {
+                            successful: false,
+                            reason: format!(
+                                "speed_rpm = {rpm}: above {:.0} r/min the fixed RK4 step ({:.2} us) leaves fewer than {MIN_STEPS_PER_MESH_PERIOD} steps per mesh period; raise sample_rate_hz or restart with a finer step",
+                                max_speed * 60.0 / (2.0 * std::f64::consts::PI),
+                                step * 1e6
+                            ),
+                        };
+                    }
+                }
+            }
+            match parameters.set(name, value.clone()) {
+                Ok(change) => {
+                    match change {
+                        Some(LiveChange::Speed(w)) => { let _ = cmd_tx.send(SimCommand::Speed(w)); }
+                        Some(LiveChange::SpeedRamp(r)) => { let _ = cmd_tx.send(SimCommand::SpeedRamp(r)); }
+                        Some(LiveChange::LoadTorque(t)) => { let _ = cmd_tx.send(SimCommand::LoadTorque(t)); }
+                        Some(LiveChange::WearCycles(n)) => { let _ = cmd_tx.send(SimCommand::WearCycles(n)); }
+                        Some(LiveChange::WearRate(r)) => { let _ = cmd_tx.send(SimCommand::WearRate(r)); }
+                        Some(LiveChange::Sensor { name, config }) => { let _ = cmd_tx.send(SimCommand::Sensor(name, config)); }
+                        Some(LiveChange::Record(on)) => {
+                            let _ = recorder.sender().send(if on { RecordCommand::Start } else { RecordCommand::Stop });
+                            recording.store(on, Ordering::Relaxed);
+                        }
+                        None => {}
+                    }
+                    let _ = events.publish(raw::ParameterEvent {
+                        stamp: ros2_client::builtin_interfaces::Time::now(),
+                        node: fqn.clone(),
+                        new_parameters: vec![],
+                        changed_parameters: vec![raw::Parameter { name: name.to_string(), value: parameters.get(name).into() }],
+                        deleted_parameters: vec![],
+                    });
+                    raw::SetParametersResult { successful: true, reason: String::new() }
+                }
+                Err(reason) => raw::SetParametersResult { successful: false, reason },
+            }
+        };
+        loop {
+            tokio::select! {
+                Some(r) = get_s.next() => if let Ok((id, req)) = r {
+                    let values = req.names.iter().map(|n| raw::ParameterValue::from(parameters.get(n))).collect();
+                    let _ = get_server.async_send_response(id, rcl_interfaces::GetParametersResponse { values }).await;
+                },
+                Some(r) = types_s.next() => if let Ok((id, req)) = r {
+                    let values = req.names.iter().map(|n| parameters.describe(n).ptype).collect();
+                    let _ = types_server.async_send_response(id, rcl_interfaces::GetParameterTypesResponse { values }).await;
+                },
+                Some(r) = set_s.next() => if let Ok((id, req)) = r {
+                    let results = req.parameter.iter().map(|p| {
+                        let p = ros2_client::Parameter::from(p.clone());
+                        apply(&mut parameters, &p.name, p.value)
+                    }).collect();
+                    let _ = set_server.async_send_response(id, rcl_interfaces::SetParametersResponse { results }).await;
+                },
+                Some(r) = atomic_s.next() => if let Ok((id, req)) = r {
+                    // All or nothing: validate every one on a copy first.
+                    let mut trial = NodeParameters::new(parameters_layers(&parameters), parameters.params().clone());
+                    let mut result = raw::SetParametersResult { successful: true, reason: String::new() };
+                    for p in &req.parameter {
+                        let p = ros2_client::Parameter::from(p.clone());
+                        if let Err(reason) = trial.set(&p.name, p.value) {
+                            result = raw::SetParametersResult { successful: false, reason };
+                            break;
+                        }
+                    }
+                    if result.successful {
+                        for p in &req.parameter {
+                            let p = ros2_client::Parameter::from(p.clone());
+                            let r = apply(&mut parameters, &p.name, p.value);
+                            if !r.successful { result = r; break; }
+                        }
+                    }
+                    let _ = atomic_server.async_send_response(id, rcl_interfaces::SetParametersAtomicallyResponse { result }).await;
+                },
+                Some(r) = list_s.next() => if let Ok((id, req)) = r {
+                    let (names, prefixes) = parameters.list(&req.prefixes, req.depth);
+                    let _ = list_server.async_send_response(id, rcl_interfaces::ListParametersResponse {
+                        result: rcl_interfaces::ListParametersResult { names, prefixes },
+                    }).await;
+                },
+                Some(r) = describe_s.next() => if let Ok((id, req)) = r {
+                    let values = req.names.iter().map(|n| raw_descriptor(&parameters.describe(n))).collect();
+                    let _ = describe_server.async_send_response(id, rcl_interfaces::DescribeParametersResponse { values }).await;
+                },
+                _ = tick.tick() => {
+                    let now = Instant::now();
+                    let published = stats.sim_published_ns.load(Ordering::Relaxed);
+                    let wall = now.duration_since(last.0).as_secs_f64();
+                    let measured = if wall > 0.0 { (published.saturating_sub(last.1)) as f64 * 1e-9 / wall } else { 0.0 };
+                    last = (now, published);
+                    let compute = stats.compute_ns.load(Ordering::Relaxed) as f64 * 1e-9;
+                    let computed = stats.sim_computed_ns.load(Ordering::Relaxed) as f64 * 1e-9;
+                    let misses = stats.deadline_misses.load(Ordering::Relaxed);
+                    let dropped = stats.dropped_blocks.load(Ordering::Relaxed);
+                    let rec = recorder.state();
+                    let model_error = stats.model_error.lock().ok().and_then(|m| m.clone());
+                    let (level, message) = if let Some(e) = &model_error {
+                        (DiagnosticStatus::ERROR, format!("model stopped: {e}"))
+                    } else if rec.error.is_some() {
+                        (DiagnosticStatus::WARN, "recording failed".to_string())
+                    } else if misses > 0 || dropped > 0 {
+                        (DiagnosticStatus::WARN, format!("{misses} deadline misses, {dropped} dropped blocks"))
+                    } else {
+                        (DiagnosticStatus::OK, "running".to_string())
+                    };
+                    let stamp = Time::from_nanos(epoch_ns());
+                    let _ = diagnostics.publish(DiagnosticArray {
+                        header: Header { stamp, frame_id: String::new() },
+                        status: vec![DiagnosticStatus {
+                            level,
+                            name: format!("{}: simulation", fqn.trim_start_matches('/')),
+                            message,
+                            hardware_id: "gearbox-sim".into(),
+                            values: vec![
+                                kv("realtime_factor_target", realtime_factor),
+                                kv("realtime_factor_measured", format!("{measured:.4}")),
+                                kv("compute_realtime_factor", format!("{:.3}", if compute > 0.0 { computed / compute } else { 0.0 })),
+                                kv("blocks_published", stats.blocks_published.load(Ordering::Relaxed)),
+                                kv("deadline_misses", misses),
+                                kv("dropped_blocks", dropped),
+                                kv("simulated_time_s", format!("{:.3}", published as f64 * 1e-9)),
+                                kv("mesh_table_swaps", stats.table_swaps.load(Ordering::Relaxed)),
+                                kv("recording", match (&rec.current, &rec.error) {
+                                    (Some(p), _) => format!("recording {}", p.display()),
+                                    (None, Some(e)) => format!("failed: {e}"),
+                                    (None, None) => "off".to_string(),
+                                }),
+                                kv("recorded_messages", rec.messages),
+                                kv("numerical_health", model_error.clone().unwrap_or_else(|| "ok (state finite)".into())),
+                            ],
+                        }],
+                    });
+                },
+                _ = poll.tick() => {
+                    if sim_done() {
+                        // Let the publisher drain the queue first.
+                        while !pub_thread.is_finished() {
+                            tokio::time::sleep(Duration::from_millis(5)).await;
+                        }
+                        let e = stats.model_error.lock().ok().and_then(|m| m.clone());
+                        return match e {
+                            Some(e) => StopReason::ModelError(e),
+                            None => StopReason::Duration,
+                        };
+                    }
+                },
+                _ = sigint.recv() => return StopReason::Signal("SIGINT"),
+                _ = sigterm.recv() => return StopReason::Signal("SIGTERM"),
+            }
+        }
+    });
+    stop.store(true, Ordering::Relaxed);
+    let _ = sim_thread.join();
+    let _ = pub_thread.join();
+    let _ = builder_thread.join();
+    let recording = recorder.finish();
+    node.stop_spinner();
+    let mut lateness = stats.lateness.lock().map(|l| l.clone()).unwrap_or_default();
+    if let StopReason::ModelError(e) = &stop_reason {
+        ros2_client::rosout!(
+            logger,
+            ros2_client::ros2::LogLevel::Error,
+            "model stopped: {}",
+            e
+        );
+    }
+    Ok(RunReport {
+        stop: stop_reason,
+        blocks_published: stats.blocks_published.load(Ordering::Relaxed),
+        deadline_misses: stats.deadline_misses.load(Ordering::Relaxed),
+        dropped_blocks: stats.dropped_blocks.load(Ordering::Relaxed),
+        simulated_s: stats.sim_published_ns.load(Ordering::Relaxed) as f64 * 1e-9,
+        wall_s: started.elapsed().as_secs_f64(),
+        publish_lateness_p99_s: p99(&mut lateness),
+        recording,
+    })
+}
+
+fn parameters_layers(p: &NodeParameters) -> ParamLayers {
+    p.layers().clone()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn topics_resolve_in_the_namespace_with_remaps() {
+        assert_eq!(full_topic("/", "accel/a", &[]), "/accel/a");
+        assert_eq!(full_topic("/plant/gb", "state", &[]), "/plant/gb/state");
+        assert_eq!(full_topic("/plant", "/diagnostics", &[]), "/diagnostics");
+        let remaps = vec![("state".to_string(), "truth".to_string())];
+        assert_eq!(full_topic("/gb", "state", &remaps), "/gb/truth");
+    }
+
+    #[test]
+    fn p99_is_the_99th_percentile() {
+        let mut v: Vec<f64> = (1..=100).map(|i| i as f64).collect();
+        assert_eq!(p99(&mut v), 99.0);
+        assert_eq!(p99(&mut []), 0.0);
+    }
+}

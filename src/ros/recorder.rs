@@ -1,0 +1,220 @@
+//! Recording while running: a thread that writes what the node published into a rosbag2
+//! (MCAP) bag. A failing disk stops the recording (reported on /diagnostics), never the node.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{Receiver, Sender};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+
+use crate::bag::writer::{BagOptions, BagWriter, Compression, QosProfile, TopicId};
+use crate::config::{NodeParams, RecordCompression};
+use crate::msgs::{AccelerationBlock, GearboxState, TachoPulses};
+use crate::simulation::TelemetryMessage;
+
+/// What the recorder thread is asked to do.
+pub enum RecordCommand {
+    /// Start a new bag (finishing the current one, if any).
+    Start,
+    /// Finish the current bag.
+    Stop,
+    /// Messages of one block as published: (full topic name, message), log time ns.
+    Block(Vec<(String, TelemetryMessage)>, u64),
+}
+
+/// The recorder's state, for diagnostics.
+#[derive(Debug, Clone, Default)]
+pub struct RecordState {
+    /// The bag being written.
+    pub current: Option<PathBuf>,
+    /// Bags finished so far.
+    pub finished: Vec<PathBuf>,
+    /// Messages written into the current bag.
+    pub messages: u64,
+    /// The last error (the recording stopped there).
+    pub error: Option<String>,
+}
+
+/// The recorder thread and its command channel.
+pub struct Recorder {
+    tx: Sender<RecordCommand>,
+    state: Arc<Mutex<RecordState>>,
+    handle: Option<JoinHandle<()>>,
+}
+
+/// A bag directory name for now, UTC: `gearbox_sim_YYYYmmdd_HHMMSS` (with a counter if taken).
+pub fn bag_name(dir: &Path) -> PathBuf {
+    let stem = chrono::Utc::now()
+        .format("gearbox_sim_%Y%m%d_%H%M%S")
+        .to_string();
+    let mut path = dir.join(&stem);
+    let mut n = 1;
+    while path.exists() {
+        path = dir.join(format!("{stem}_{n}"));
+        n += 1;
+    }
+    path
+}
+
+struct Open {
+    bag: BagWriter,
+    topics: BTreeMap<String, TopicId>,
+}
+
+impl Recorder {
+    /// Starts the thread. `qos` is the QoS the topics were offered with.
+    pub fn spawn(settings: NodeParams, qos: QosProfile) -> std::io::Result<Self> {
+        let (tx, rx) = std::sync::mpsc::channel();
+        let state = Arc::new(Mutex::new(RecordState::default()));
+        let st = state.clone();
+        let handle = std::thread::Builder::new()
+            .name("recorder".into())
+            .spawn(move || recorder_loop(rx, st, settings, qos))?;
+        Ok(Self {
+            tx,
+            state,
+            handle: Some(handle),
+        })
+    }
+
+    /// A sender of commands (the publisher thread keeps one).
+    pub fn sender(&self) -> Sender<RecordCommand> {
+        self.tx.clone()
+    }
+
+    /// The state now.
+    pub fn state(&self) -> RecordState {
+        self.state.lock().map(|s| s.clone()).unwrap_or_default()
+    }
+
+    /// Finishes the current bag and ends the thread; returns the final state.
+    pub fn finish(mut self) -> RecordState {
+        let _ = self.tx.send(RecordCommand::Stop);
+        drop(self.tx);
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+        self.state.lock().map(|s| s.clone()).unwrap_or_default()
+    }
+}
+
+fn recorder_loop(
+    rx: Receiver<RecordCommand>,
+    state: Arc<Mutex<RecordState>>,
+    settings: NodeParams,
+    qos: QosProfile,
+) {
+    let mut open: Option<Open> = None;
+    let set = |f: &dyn Fn(&mut RecordState)| {
+        if let Ok(mut s) = state.lock() {
+            f(&mut s);
+        }
+    };
+    let finish = |open: &mut Option<Open>| {
+        if let Some(o) = open.take() {
+            let dir = o.bag.dir().to_path_buf();
+            match o.bag.finish() {
+                Ok(_) => set(&|s| {
+                    s.finished.push(dir.clone());
+                    s.current = None;
+                }),
+                Err(e) => set(&|s| {
+                    s.error = Some(format!("{}: {e}", dir.display()));
+                    s.current = None;
+                }),
+            }
+        }
+    };
+    for cmd in rx {
+        match cmd {
+            RecordCommand::Start => {
+                finish(&mut open);
+                let dir = Path::new(&settings.record_dir);
+                let path = bag_name(dir);
+                let options = BagOptions {
+                    compression: match settings.record_compression {
+                        RecordCompression::Zstd => Compression::Zstd,
+                        RecordCompression::Lz4 => Compression::Lz4,
+                        RecordCompression::None => Compression::None,
+                    },
+                    max_file_size: settings.record_split_size,
+                    max_file_duration_ns: settings.record_split_duration.map(|s| (s * 1e9) as u64),
+                    ..BagOptions::default()
+                };
+                let made = std::fs::create_dir_all(dir)
+                    .map_err(|e| {
+                        format!("{}: cannot create the record directory: {e}", dir.display())
+                    })
+                    .and_then(|_| BagWriter::create(&path, options).map_err(|e| e.to_string()));
+                match made {
+                    Ok(bag) => {
+                        set(&|s| {
+                            s.current = Some(path.clone());
+                            s.messages = 0;
+                            s.error = None;
+                        });
+                        open = Some(Open {
+                            bag,
+                            topics: BTreeMap::new(),
+                        });
+                    }
+                    Err(e) => set(&|s| s.error = Some(e.clone())),
+                }
+            }
+            RecordCommand::Stop => finish(&mut open),
+            RecordCommand::Block(messages, log_ns) => {
+                let Some(o) = open.as_mut() else { continue };
+                let mut written = 0;
+                let mut failure = None;
+                for (topic, m) in &messages {
+                    match write_one(o, topic, m, log_ns, qos) {
+                        Ok(()) => written += 1,
+                        Err(e) => {
+                            failure = Some(e);
+                            break;
+                        }
+                    }
+                }
+                set(&|s| s.messages += written);
+                if let Some(e) = failure {
+                    // A full disk or a vanished directory: keep what was written readable,
+                    // stop recording, tell diagnostics; the node goes on.
+                    let dir = o.bag.dir().display().to_string();
+                    finish(&mut open);
+                    set(&|s| s.error = Some(format!("{dir}: recording stopped: {e}")));
+                }
+            }
+        }
+    }
+    finish(&mut open);
+}
+
+fn write_one(
+    o: &mut Open,
+    topic: &str,
+    m: &TelemetryMessage,
+    log_ns: u64,
+    qos: QosProfile,
+) -> Result<(), String> {
+    let id = match o.topics.get(topic) {
+        Some(id) => *id,
+        None => {
+            let id = match m {
+                TelemetryMessage::Acceleration(_) => {
+                    o.bag.add_topic::<AccelerationBlock>(topic, qos)
+                }
+                TelemetryMessage::Tacho(_) => o.bag.add_topic::<TachoPulses>(topic, qos),
+                TelemetryMessage::State(_) => o.bag.add_topic::<GearboxState>(topic, qos),
+            }
+            .map_err(|e| e.to_string())?;
+            o.topics.insert(topic.to_string(), id);
+            id
+        }
+    };
+    match m {
+        TelemetryMessage::Acceleration(a) => o.bag.write(id, log_ns, log_ns, a),
+        TelemetryMessage::Tacho(t) => o.bag.write(id, log_ns, log_ns, t),
+        TelemetryMessage::State(s) => o.bag.write(id, log_ns, log_ns, s),
+    }
+    .map_err(|e| e.to_string())
+}
