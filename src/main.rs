@@ -70,7 +70,8 @@ fn split_args() -> (Vec<String>, ()) {
 fn run_node(args: &cli::run::RunArgs, ros: &RosArgs) -> Result<(), cli::CliError> {
     // rustdds logs a warning per large datagram: keep its log at error unless RUST_LOG says.
     let _ = env_logger::Builder::from_env(
-        env_logger::Env::default().default_filter_or("warn,rustdds=error,ros2_client=error"),
+        env_logger::Env::default()
+            .default_filter_or("warn,rustdds=error,rustdds::network=off,ros2_client=error"),
     )
     .try_init();
     cli::run::run(args, ros)

@@ -125,7 +125,8 @@ struct Stats {
     table_swaps: AtomicU64,
     /// Wear level of the tables in use, as f64 bits.
     wear_bits: AtomicU64,
-    lateness: Mutex<Vec<f64>>,
+    /// Publish lateness behind the deadline: counts per 0.1 ms bin, the last bin ≥ 100 ms.
+    lateness: Mutex<Vec<u64>>,
     model_error: Mutex<Option<String>>,
 }
 
@@ -402,7 +403,10 @@ fn publish_loop(
             }
             let late = Instant::now().saturating_duration_since(due).as_secs_f64();
             if let Ok(mut l) = stats.lateness.lock() {
-                l.push(late);
+                if l.is_empty() {
+                    l.resize(LATENESS_BINS + 1, 0);
+                }
+                l[((late / LATENESS_BIN_S) as usize).min(LATENESS_BINS)] += 1;
             }
         }
         let mut failed = false;
@@ -461,12 +465,26 @@ fn build_loop(requests: Receiver<(Params, f64)>, built: Sender<(MeshTables, f64)
     }
 }
 
-fn p99(v: &mut [f64]) -> f64 {
-    if v.is_empty() {
+/// Width of a lateness histogram bin, s.
+const LATENESS_BIN_S: f64 = 1e-4;
+/// Bins of the lateness histogram (0 … 100 ms, then one overflow bin).
+const LATENESS_BINS: usize = 1000;
+
+/// The 99th percentile of a lateness histogram (upper edge of its bin), s.
+fn p99(hist: &[u64]) -> f64 {
+    let total: u64 = hist.iter().sum();
+    if total == 0 {
         return 0.0;
     }
-    v.sort_by(f64::total_cmp);
-    v[((v.len() as f64 * 0.99).ceil() as usize).clamp(1, v.len()) - 1]
+    let rank = (total as f64 * 0.99).ceil() as u64;
+    let mut seen = 0;
+    for (i, n) in hist.iter().enumerate() {
+        seen += n;
+        if seen >= rank {
+            return (i + 1) as f64 * LATENESS_BIN_S;
+        }
+    }
+    hist.len() as f64 * LATENESS_BIN_S
 }
 
 fn kv(key: &str, value: impl ToString) -> KeyValue {
@@ -676,7 +694,8 @@ pub fn run(settings: NodeSettings, mut log: impl FnMut(&str)) -> Result<RunRepor
     let spinner = node.spinner().map_err(ros_err)?;
     let sim_done = || sim_thread.is_finished();
     let stop_reason = runtime.block_on(async {
-        let _spin = tokio::spawn(spinner.spin());
+      let spin = tokio::spawn(spinner.spin());
+      let reason = async {
         let mut get_s = get_server.receive_request_stream();
         let mut types_s = types_server.receive_request_stream();
         let mut set_s = set_server.receive_request_stream();
@@ -854,14 +873,18 @@ pub fn run(settings: NodeSettings, mut log: impl FnMut(&str)) -> Result<RunRepor
                 _ = sigterm.recv() => return StopReason::Signal("SIGTERM"),
             }
         }
+      }
+      .await;
+      node.stop_spinner();
+      let _ = tokio::time::timeout(Duration::from_millis(500), spin).await;
+      reason
     });
     stop.store(true, Ordering::Relaxed);
     let _ = sim_thread.join();
     let _ = pub_thread.join();
     let _ = builder_thread.join();
     let recording = recorder.finish();
-    node.stop_spinner();
-    let mut lateness = stats.lateness.lock().map(|l| l.clone()).unwrap_or_default();
+    let lateness = stats.lateness.lock().map(|l| l.clone()).unwrap_or_default();
     if let StopReason::ModelError(e) = &stop_reason {
         ros2_client::rosout!(
             logger,
@@ -877,7 +900,7 @@ pub fn run(settings: NodeSettings, mut log: impl FnMut(&str)) -> Result<RunRepor
         dropped_blocks: stats.dropped_blocks.load(Ordering::Relaxed),
         simulated_s: stats.sim_published_ns.load(Ordering::Relaxed) as f64 * 1e-9,
         wall_s: started.elapsed().as_secs_f64(),
-        publish_lateness_p99_s: p99(&mut lateness),
+        publish_lateness_p99_s: p99(&lateness),
         recording,
     })
 }
@@ -901,8 +924,13 @@ mod tests {
 
     #[test]
     fn p99_is_the_99th_percentile() {
-        let mut v: Vec<f64> = (1..=100).map(|i| i as f64).collect();
-        assert_eq!(p99(&mut v), 99.0);
-        assert_eq!(p99(&mut []), 0.0);
+        // 99 samples in bin 2 (0.2–0.3 ms), one in bin 50: p99 is bin 2's upper edge.
+        let mut h = vec![0u64; LATENESS_BINS + 1];
+        h[2] = 99;
+        h[50] = 1;
+        assert!((p99(&h) - 3e-4).abs() < 1e-12);
+        h[50] = 2;
+        assert!((p99(&h) - 5.1e-3).abs() < 1e-12);
+        assert_eq!(p99(&[]), 0.0);
     }
 }
