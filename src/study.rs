@@ -9,9 +9,11 @@
 //!   Table 3 "peak-to-peak vibration displacement".
 //! - Poincaré section: (x_n, ẋ_n) once per mesh period (the step divides the mesh period, so
 //!   the section is taken exactly at a step).
-//! - Top Lyapunov exponent: Benettin's two-trajectory renormalisation on the full state, once
-//!   per mesh period, with the distance in metres (rotations × the gear's base radius,
-//!   velocities ÷ 2πf_m); nonlinear equations only, so it is valid across the backlash.
+//! - Top Lyapunov exponent: Benettin's two-trajectory renormalisation once per mesh period,
+//!   with the distance in metres (rotations × the gear's base radius, velocities ÷ 2πf_m) on
+//!   the state with the gear pair's rigid-body rotation projected out (the speed-regulated
+//!   mode, see [`lyapunov_exponent_with`]); nonlinear equations only, so it is valid across the
+//!   backlash.
 //! - Spectrum of x_n (Hann, amplitude in m) over a whole number of mesh periods divisible by
 //!   1…8 and by the tooth numbers' shaft ratios, so f_m, f_m/q and f_r fall on bins.
 
@@ -25,7 +27,7 @@ use crate::analysis::spectrum::{
 };
 use crate::analysis::AnalysisError;
 use crate::config::Params;
-use crate::dynamics::dof::{Dof, N_DOF, N_STATE};
+use crate::dynamics::dof::{Dof, N_STATE};
 use crate::dynamics::simulator::Simulation;
 use crate::error::DynamicsError;
 use crate::gear::mesh::MeshTables;
@@ -160,16 +162,18 @@ pub fn record(sim: &mut Simulation, settings: &CaseSettings) -> Result<Record, S
         simulated: 0.0,
     };
     for k in 0..settings.record_periods * spp {
-        if k % spp == 0 {
+        let (on_section, on_sample) = (k % spp == 0, k % dec == 0);
+        if on_section || on_sample {
             let m = sim.mesh_state();
-            r.section.push([m.x_n, m.v_n]);
-        }
-        if k % dec == 0 {
-            let m = sim.mesh_state();
-            r.x_n.push(m.x_n);
-            r.v_n.push(m.v_n);
-            r.force.push(m.force);
-            r.pinion_y.push(sim.displacement(Dof::G1Y));
+            if on_section {
+                r.section.push([m.x_n, m.v_n]);
+            }
+            if on_sample {
+                r.x_n.push(m.x_n);
+                r.v_n.push(m.v_n);
+                r.force.push(m.force);
+                r.pinion_y.push(sim.displacement(Dof::G1Y));
+            }
         }
         sim.step()?;
     }
@@ -203,27 +207,76 @@ fn distance(a: &[f64; N_STATE], b: &[f64; N_STATE], w: &[f64; N_STATE]) -> f64 {
         .sqrt()
 }
 
+/// Removes the rigid-body rotation of the gear pair from a state difference `delta` (in
+/// place): the mode θ₁z = ρ/R_b1, θ₂z = ρ/R_b2 (both gears turning together, R_b1θ₁z −
+/// R_b2θ₂z = 0, invisible to x_n), in angle and in rate, by its projection in the kinetic-energy
+/// inner product, ρ = (I₁δθ₁/R_b1 + I₂δθ₂/R_b2) / (I₁/R_b1² + I₂/R_b2²).
+fn remove_rigid_mode(sim: &Simulation, delta: &mut [f64; N_STATE]) {
+    let m = sim.model();
+    let (i1, i2) = (m.gears[0].i_p, m.gears[1].i_p);
+    let (r1, r2) = (m.gears[0].r_base, m.gears[1].r_base);
+    let norm = i1 / (r1 * r1) + i2 / (r2 * r2);
+    for (a, b) in [
+        (Dof::G1RZ.pos(), Dof::G2RZ.pos()),
+        (Dof::G1RZ.vel(), Dof::G2RZ.vel()),
+    ] {
+        let rho = (i1 * delta[a] / r1 + i2 * delta[b] / r2) / norm;
+        delta[a] -= rho / r1;
+        delta[b] -= rho / r2;
+    }
+}
+
+/// Top Lyapunov exponent (1/s) of the vibration, rigid-body rotation removed
+/// ([`lyapunov_exponent_with`] with `without_rigid_mode`).
+pub fn lyapunov_exponent(sim: &mut Simulation, periods: usize, d0: f64) -> Result<f64, StudyError> {
+    lyapunov_exponent_with(sim, periods, d0, true)
+}
+
 /// Top Lyapunov exponent (1/s) from the current state of `sim` (which it advances), by
 /// Benettin's renormalisation once per mesh period over `periods` periods after 20 settling
 /// periods. The perturbation starts along a fixed direction with equal weighted components.
-pub fn lyapunov_exponent(sim: &mut Simulation, periods: usize, d0: f64) -> Result<f64, StudyError> {
+///
+/// With `without_rigid_mode`, the separation is measured and renormalised with the rigid-body
+/// rotation of the gear pair projected out ([`remove_rigid_mode`]), i.e. in the vibratory
+/// coordinates (every translation, tilt and the relative rotation that enters x_n). That mode
+/// is the load's speed regulation, a critically damped mode with the time constant τ_reg
+/// (10 ms): on the full state it is the slowest direction of every periodic motion and pins
+/// λ₁ near −1/τ_reg, whatever the mesh does (measured: −76…−80 1/s at every speed and wear
+/// level). The study's gear-pair model has no such mode (its DOFs are the relative vibration),
+/// so its λ₁ compares with this one.
+pub fn lyapunov_exponent_with(
+    sim: &mut Simulation,
+    periods: usize,
+    d0: f64,
+    without_rigid_mode: bool,
+) -> Result<f64, StudyError> {
     let spp = steps_per_period(sim)?;
     let w = weights(sim);
     let mut other = sim.clone();
-    let mut y = *sim.state();
     let scale = d0 / (N_STATE as f64).sqrt();
-    for (i, v) in y.iter_mut().enumerate() {
+    let mut delta = [0.0; N_STATE];
+    for (i, v) in delta.iter_mut().enumerate() {
         let sign = if (i * 7 + 3) % 5 < 3 { 1.0 } else { -1.0 };
-        *v += sign * scale / w[i];
+        *v = sign * scale / w[i];
     }
-    other.set_state(y);
+    if without_rigid_mode {
+        remove_rigid_mode(sim, &mut delta);
+    }
+    let zero = [0.0; N_STATE];
+    let d_start = distance(&delta, &zero, &w);
+    let a = *sim.state();
+    other.set_state(std::array::from_fn(|i| a[i] + delta[i] * d0 / d_start));
     let settle = 20;
     let mut sum = 0.0;
     for p in 0..settle + periods {
         sim.advance(spp)?;
         other.advance(spp)?;
         let (a, b) = (*sim.state(), *other.state());
-        let d = distance(&a, &b, &w);
+        let mut delta: [f64; N_STATE] = std::array::from_fn(|i| b[i] - a[i]);
+        if without_rigid_mode {
+            remove_rigid_mode(sim, &mut delta);
+        }
+        let d = distance(&delta, &zero, &w);
         if d == 0.0 || !d.is_finite() {
             return Err(StudyError::Analysis(AnalysisError::ZeroSeparation {
                 time: sim.time(),
@@ -232,11 +285,7 @@ pub fn lyapunov_exponent(sim: &mut Simulation, periods: usize, d0: f64) -> Resul
         if p >= settle {
             sum += (d / d0).ln();
         }
-        let mut y = b;
-        for i in 0..N_STATE {
-            y[i] = a[i] + (b[i] - a[i]) * d0 / d;
-        }
-        other.set_state(y);
+        other.set_state(std::array::from_fn(|i| a[i] + delta[i] * d0 / d));
     }
     Ok(sum / (periods as f64 * mesh_period(sim)))
 }
@@ -358,6 +407,3 @@ pub fn shaft_frequencies(p: &Params) -> [f64; 2] {
     let f1 = p.operating.pinion_speed / (2.0 * std::f64::consts::PI);
     [f1, f1 * p.gear.z1 as f64 / p.gear.z2 as f64]
 }
-
-/// Number of DOFs, re-exported for reports.
-pub const DOFS: usize = N_DOF;

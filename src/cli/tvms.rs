@@ -100,7 +100,7 @@ fn table(levels: &[Level]) -> String {
     );
     let _ = writeln!(
         s,
-        "{:>10} {:>13} {:>9} {:>13} {:>13} {:>14} {:>14} {:>14}",
+        "{:>10} {:>13} {:>9} {:>13} {:>13} {:>14} {:>14} {:>14} {:>14}",
         "wear N_s",
         "mean TVMS N/m",
         "change",
@@ -108,7 +108,8 @@ fn table(levels: &[Level]) -> String {
         "max TVMS N/m",
         "max wear pin.",
         "max wear wheel",
-        "wear TE p-p"
+        "wear TE p-p",
+        "loaded TE p-p"
     );
     for l in levels {
         let m = &l.summary;
@@ -117,7 +118,7 @@ fn table(levels: &[Level]) -> String {
             .unwrap_or_else(|| "-".into());
         let _ = writeln!(
             s,
-            "{:>10.3e} {:>13.4e} {:>9} {:>13.4e} {:>13.4e} {:>11.2} µm {:>11.2} µm {:>11.2} µm",
+            "{:>10.3e} {:>13.4e} {:>9} {:>13.4e} {:>13.4e} {:>11.2} µm {:>11.2} µm {:>11.2} µm {:>11.2} µm",
             m.wear_cycles,
             m.mean_tvms_n_per_m,
             change,
@@ -125,7 +126,8 @@ fn table(levels: &[Level]) -> String {
             m.max_tvms_n_per_m,
             m.max_wear_depth_pinion_m * 1e6,
             m.max_wear_depth_wheel_m * 1e6,
-            m.wear_te_peak_to_peak_m * 1e6
+            m.wear_te_peak_to_peak_m * 1e6,
+            m.loaded_te_peak_to_peak_m * 1e6
         );
     }
     s

@@ -16,9 +16,20 @@
 //! the diametral inertia for tilt).
 //!
 //! **Mesh.** x_n exactly as SPEC §5 (R_b base radii, α_t transverse pressure angle, β_b base
-//! helix angle), e(t) = e_a sin 2πφ the static TE at mesh phase φ, e_wear from the mesh table.
-//! F_m = c_m ẋ_n + k_m(φ) f(x_n), f the backlash dead zone of half-width b_h; ẋ_n includes
-//! −ė − ė_wear (ė_wear from the derivative of the table's fifth-order Fourier fit).
+//! helix angle), e(t) = e_a sin 2πφ the static TE at mesh phase φ, e_wear the unloaded wear TE
+//! from the mesh table (the least-worn pair's gap, [`crate::gear::mesh`]).
+//! F_m = c_m ẋ_n + F_e(x_n) with the elastic force of the tooth pairs in parallel,
+//!
+//!   F_e = Σ_i k_i(φ) max(x_n − b_h − r_i(φ), 0)        (drive flanks, x_n > b_h)
+//!       = k_m(φ) (x_n + e_wear + b_h)                  (back flanks, x_n + e_wear < −b_h)
+//!       = 0                                            (in the backlash),
+//!
+//! r_i ≥ 0 the relative wear gap of pair i: a worn pair carries load only once the approach
+//! has closed its gap, so the worn pairs lose load share as the pairs in contact change. With
+//! no wear (all r_i = 0) this is SPEC §5's k_m(φ) f(x_n), f the dead zone of half-width b_h.
+//! The back flanks are not worn (wear is on the working flanks), hence their contact at
+//! x_n + e_wear = −b_h. ẋ_n includes −ė − ė_wear (ė_wear from the derivative of the table's
+//! fifth-order Fourier fit).
 //! c_m = 2ζ_m √(k̄_m m_e), m_e = I₁I₂ / ((I₁R_b2² + I₂R_b1²) cos² β_b). The generalised mesh
 //! forces are −F_m ∂x_n/∂q (virtual work), so the mesh is conservative when c_m = 0.
 //!
@@ -221,8 +232,11 @@ pub struct MeshState {
     pub v_n: f64,
     /// Mesh force F_m, N.
     pub force: f64,
-    /// Mesh stiffness used, N/m.
+    /// Mesh stiffness k_m(φ) (the TVMS; k̄_m without stiffness variation), N/m.
     pub k_m: f64,
+    /// Stiffness engaged at this state, N/m: Σ k_i of the pairs whose wear gap is closed
+    /// (drive flanks), k_m (back flanks), 0 in the backlash.
+    pub k_engaged: f64,
     /// Static TE e, m.
     pub e: f64,
     /// Wear TE e_wear, m.
@@ -498,26 +512,42 @@ impl GearboxModel {
         }
         let x_n = x - ex.e - ex.e_wear;
         let v_n = v - ex.e_dot - ex.e_wear_dot;
-        let k_m = if sw.stiffness_variation {
-            ex.sample.k_m
+        let s = &ex.sample;
+        // Without stiffness variation the pairs keep their shares of the mean stiffness.
+        let scale = if sw.stiffness_variation {
+            1.0
         } else {
-            k_mean
+            k_mean / s.k_m
         };
-        let b = self.backlash;
-        let f = if !sw.backlash {
-            x_n
-        } else if x_n > b {
-            x_n - b
-        } else if x_n < -b {
-            x_n + b
+        let k_m = scale * s.k_m;
+        let b = if sw.backlash { self.backlash } else { 0.0 };
+        let (f_e, k_e) = if x_n > b {
+            if sw.wear_te {
+                let (f, k) = s.drive_force(x_n - b);
+                (scale * f, scale * k)
+            } else {
+                (k_m * (x_n - b), k_m)
+            }
         } else {
-            0.0
+            // Back flanks (unworn): contact at x_n + e_wear = −b_h; without backlash the
+            // linear spring k_m x_n of SPEC §5's f(x) = x.
+            let back = if sw.backlash {
+                x_n + ex.e_wear + b
+            } else {
+                x_n
+            };
+            if back < 0.0 {
+                (k_m * back, k_m)
+            } else {
+                (0.0, 0.0)
+            }
         };
         MeshState {
             x_n,
             v_n,
-            force: c_mesh * v_n + k_m * f,
+            force: c_mesh * v_n + f_e,
             k_m,
+            k_engaged: k_e,
             e: ex.e,
             e_wear: ex.e_wear,
             sample: ex.sample,

@@ -53,6 +53,9 @@ pub struct Simulation {
     /// were computed at: at a constant speed every step has the same, so the four `sin_cos`
     /// per step are computed once.
     cage_inc: ((f64, f64), CageIncrements),
+    /// The mesh excitation at the current time: the last step's final-stage one (its phase and
+    /// rate are the current ones), `None` until a step has run or after the tables changed.
+    excitation_now: Option<MeshExcitation>,
 }
 
 fn mean_k(tables: &MeshTables) -> f64 {
@@ -87,6 +90,7 @@ impl Simulation {
             ramp_rate: f64::INFINITY,
             cage: [(1.0, 0.0); 2],
             cage_inc: ((f64::NAN, f64::NAN), [[(0.0, 1.0); 2]; 2]),
+            excitation_now: None,
             model,
         };
         if (sim.tables.speed() - omega).abs() > FRICTION_SPEED_TOLERANCE * omega {
@@ -128,6 +132,7 @@ impl Simulation {
             tables.set_speed(self.omega);
         }
         self.k_mean = mean_k(&tables);
+        self.excitation_now = None;
         std::mem::replace(&mut self.tables, tables)
     }
 
@@ -318,6 +323,7 @@ impl Simulation {
         }
         self.y = y;
         self.steps += 1;
+        self.excitation_now = Some(kin.stages[2]);
         let zf = self.model.z1 / (2.0 * PI);
         self.phase += zf * h * (self.omega + 0.5 * accel * h);
         self.phase -= self.phase.floor();
@@ -336,6 +342,7 @@ impl Simulation {
         }
         if (self.tables.speed() - self.omega).abs() > FRICTION_SPEED_TOLERANCE * self.omega {
             self.tables.set_speed(self.omega);
+            self.excitation_now = None;
         }
         Ok(())
     }
@@ -388,9 +395,18 @@ impl Simulation {
         self.accelerations()[d.pos()]
     }
 
-    /// Mesh quantities at the current state: x_n, ẋ_n, F_m, k_m, e, e_wear.
+    /// Mesh quantities at the current state: x_n, ẋ_n, F_m, k_m, e, e_wear. Uses the
+    /// excitation the last step computed for its end (the current time) when it is valid.
     pub fn mesh_state(&self) -> MeshState {
-        self.view(0.0, false).mesh_state(self.time(), &self.y)
+        match &self.excitation_now {
+            Some(ex) => self.model.mesh_state_at(
+                ex,
+                self.k_mean,
+                self.model.mesh_damping(self.k_mean),
+                &self.y,
+            ),
+            None => self.view(0.0, false).mesh_state(self.time(), &self.y),
+        }
     }
 
     /// Dynamic mesh displacement x_n, m.

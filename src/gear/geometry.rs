@@ -197,6 +197,16 @@ impl GearGeometry {
                 reason: format!("transverse contact ratio ε_α = {eps_alpha:.3} < 1: the pair cannot mesh continuously"),
             });
         }
+        if (eps_alpha + eps_beta).ceil() as usize > super::mesh::MAX_PAIRS {
+            return Err(GeometryError {
+                keys: "face_width_mm, helix_angle_deg",
+                reason: format!(
+                    "total contact ratio ε_α + ε_β = {:.3}: more than {} tooth pairs in contact at once, which the mesh tables do not carry",
+                    eps_alpha + eps_beta,
+                    super::mesh::MAX_PAIRS
+                ),
+            });
+        }
         Ok(Self {
             pinion: g1,
             wheel: g2,

@@ -27,11 +27,33 @@
 //! `wear_steps` equal steps, and the LSF is recomputed from the worn stiffness at each step, so
 //! the load follows the wear. The increments are non-negative: wear never decreases.
 //!
-//! **Wear transmission error** (how we read SPEC §2): the separation a worn pair adds along the
+//! **Wear gaps and the wear transmission error.** The separation a worn pair adds along the
 //! line of action is the sum of the two flanks' wear at the contact; along the pair's contact
-//! line the point with the least wear touches first, so a pair contributes e_Lb = min over its
-//! slices in contact of (h_w1 + h_w2), and e_wear(φ) = Σ_i e_Lb,i over the pairs in contact.
-//! The study fits it with a fifth-order Fourier series; the tables use that fit.
+//! line the point with the least wear touches first, so pair i has the gap
+//! e_Lb,i = min over its contact line of (h_w1 + h_w2) (SPEC §2; the minimum is taken over the
+//! continuous contact line, each slice's stretch of it included, not only at slice centres).
+//!
+//! *Deviation from SPEC §2's total.* SPEC §2 adds the pairs' gaps, e_wear = Σ_i e_Lb,i. The
+//! pairs in contact are springs in *parallel*: they share one approach δ of the gear bodies
+//! along the line of action, and pair i carries k_i max(δ − e_Lb,i, 0) — a worn pair touches
+//! only once the approach has closed its gap (the contact condition of the loaded-TE models
+//! with profile deviations: Chen & Shao, Mech. Mach. Theory 62 (2013) 63–74; Ding & Kahraman,
+//! J. Sound Vib. 307 (2007) 662–679, for worn spur gears). Summing gaps of parallel pairs has no
+//! kinematic meaning, and it makes e_wear jump by a whole pair's gap each time a pair enters or
+//! leaves (284–851 µm p-p at N_s = 1e8…3e8, 17–50× the static deflection). So:
+//! - the *unloaded* wear TE is e_wear(φ) = min_i e_Lb,i: the least-worn pair sets the
+//!   separation at first contact (a uniform wear depth only shifts the gear angle);
+//! - each pair keeps its relative gap r_i = e_Lb,i − e_wear ≥ 0, and the mesh force is
+//!   Σ_i k_i f(x_n − r_i) (see the dynamics), so the worn pairs lose load share according to
+//!   the instantaneous approach; [`loaded_approach`] solves the static case
+//!   Σ_i k_i max(δ − r_i, 0) = F;
+//! - the loaded static TE under the nominal load, e_wear + δ(φ), is reported beside it.
+//!
+//! e_wear is fitted with a fifth-order Fourier series as the study does; the tables carry the
+//! fit, k_i and r_i per pair (linearly interpolated). The friction columns weight the pairs by
+//! their static loaded share k_i max(δ − r_i, 0) / F_n (= LSF_i = k_i / k_m when healthy). The
+//! LSF of SPEC §3 (k_i / k_m) is kept for the wear evolution and the reports, so the TVMS
+//! figures of Table 2 are unchanged.
 
 use std::f64::consts::PI;
 
@@ -43,6 +65,10 @@ use crate::config::{MeshDiscretisation, Params};
 
 /// Order of the Fourier fit of the wear transmission error (the study's choice).
 pub const WEAR_TE_FOURIER_ORDER: usize = 5;
+
+/// Most tooth pairs in contact at once that the tables carry (the geometry refuses
+/// ε_α + ε_β > MAX_PAIRS).
+pub const MAX_PAIRS: usize = 4;
 
 /// Wear depths of both gears, per slice and profile point, for a wear level.
 #[derive(Debug, Clone, PartialEq)]
@@ -88,8 +114,15 @@ pub struct MeshCurves {
     pub k_m: Vec<f64>,
     /// K(φ + i) per pair, N/m, `[n * pairs + i]`.
     pub k_pair: Vec<f64>,
-    /// Wear transmission error e_wear(φ) (raw, before the Fourier fit), m.
+    /// Unloaded wear transmission error e_wear(φ) = min_i e_Lb,i (raw, before the Fourier
+    /// fit), m (0 healthy).
     pub e_wear: Vec<f64>,
+    /// Relative wear gap r_i = e_Lb,i − e_wear ≥ 0 per pair, m, `[n * pairs + i]` (0 out of
+    /// contact).
+    pub gap: Vec<f64>,
+    /// Loaded static TE under the nominal normal load F_n, e_wear + δ with
+    /// Σ_i k_i max(δ − r_i, 0) = F_n, m (F_n / k_m when healthy).
+    pub loaded_te: Vec<f64>,
 }
 
 /// Friction of one side (approach or recess) of one tooth pair at one phase.
@@ -109,8 +142,13 @@ struct FrictionPart {
     z: f64,
 }
 
-/// Columns of a mesh-table row (see [`MeshSample`] for their meaning and units).
-const COLS: usize = 7;
+/// Columns of a mesh-table row (see [`MeshSample`] for their meaning and units): k_m, e_wear,
+/// five friction columns, then k_i and r_i of [`MAX_PAIRS`] pairs.
+const COLS: usize = 7 + 2 * MAX_PAIRS;
+/// First column of the pair stiffnesses k_i.
+const COL_K_PAIR: usize = 7;
+/// First column of the relative gaps r_i.
+const COL_GAP: usize = 7 + MAX_PAIRS;
 
 /// What the dynamics reads at one mesh phase.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -133,6 +171,65 @@ pub struct MeshSample {
     pub friction_tilt_arm: f64,
     /// Load-weighted mean friction coefficient, dimensionless (ground truth).
     pub mu_mean: f64,
+    /// Stiffness of each tooth pair k_i, N/m (pair i at engagement φ + i; 0 out of contact;
+    /// Σ_i k_i = k_m).
+    pub k_pair: [f64; MAX_PAIRS],
+    /// Relative wear gap of each pair r_i = e_Lb,i − e_wear ≥ 0, m.
+    pub gap: [f64; MAX_PAIRS],
+}
+
+impl MeshSample {
+    /// Elastic drive-flank force of the pairs in parallel at approach `a` (m) past the unloaded
+    /// first contact (a = x_n − b_h in the dynamics): Σ_i k_i max(a − r_i, 0), N, with the
+    /// engaged stiffness Σ_i k_i [a > r_i], N/m. With no wear it is (k_m a, k_m) for a > 0.
+    #[inline(always)]
+    pub fn drive_force(&self, a: f64) -> (f64, f64) {
+        let (mut f, mut k) = (0.0, 0.0);
+        for i in 0..MAX_PAIRS {
+            let d = a - self.gap[i];
+            if d > 0.0 {
+                f += self.k_pair[i] * d;
+                k += self.k_pair[i];
+            }
+        }
+        (f, k)
+    }
+}
+
+/// Static approach δ (m) of tooth pairs in parallel, stiffnesses `k` (N/m) and initial gaps
+/// `g` (m), under the normal force `force` (N): the root of Σ_i k_i max(δ − g_i, 0) = F
+/// (loaded transmission error with profile deviations, e.g. Chen & Shao 2013). The left side
+/// is piecewise linear and increasing in δ, so the pairs are taken in order of their gaps until
+/// the next gap lies beyond the solution. Pairs with k_i ≤ 0 do not count; `force` ≤ 0 gives
+/// the smallest gap (first contact); no pair at all gives +∞.
+pub fn loaded_approach(k: &[f64], g: &[f64], force: f64) -> f64 {
+    let mut pairs: [(f64, f64); MAX_PAIRS * 4] = [(0.0, 0.0); MAX_PAIRS * 4];
+    let mut n = 0;
+    for (&ki, &gi) in k.iter().zip(g) {
+        if ki > 0.0 && n < pairs.len() {
+            pairs[n] = (gi, ki);
+            n += 1;
+        }
+    }
+    let pairs = &mut pairs[..n];
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let Some(&(g0, _)) = pairs.first() else {
+        return f64::INFINITY;
+    };
+    if force <= 0.0 {
+        return g0;
+    }
+    let (mut k_sum, mut kg_sum) = (0.0, 0.0);
+    for (idx, &(gi, ki)) in pairs.iter().enumerate() {
+        k_sum += ki;
+        kg_sum += ki * gi;
+        let delta = (force + kg_sum) / k_sum;
+        match pairs.get(idx + 1) {
+            Some(&(g_next, _)) if delta > g_next => continue,
+            _ => return delta,
+        }
+    }
+    unreachable!("the last pair returns")
 }
 
 /// Mesh tables for one wear level: everything the dynamics samples in its hot loop, over one
@@ -153,6 +250,8 @@ pub struct MeshTables {
     pub wear_te_fourier: [f64; 2 * WEAR_TE_FOURIER_ORDER + 1],
     /// Raw wear TE at the table points (m), before the fit.
     pub wear_te_raw: Vec<f64>,
+    /// Loaded static TE under the nominal load at the table points, m ([`MeshCurves::loaded_te`]).
+    pub loaded_te: Vec<f64>,
     /// Wear level these tables are for.
     pub wear_cycles: f64,
 }
@@ -355,18 +454,63 @@ impl MeshModel {
             + interp(du, &wear.wheel[j * p..(j + 1) * p], u)
     }
 
-    /// Wear transmission error e_wear(φ), m (raw, see the module doc).
+    /// The wear gap of the tooth pair at engagement ψ (mesh periods): SPEC §2's e_Lb, the
+    /// least summed wear (h_w1 + h_w2) over its slices in contact (the highest remaining point
+    /// touches first), m; `None` when the pair is out of contact.
+    pub fn pair_wear_gap(&self, wear: &WearState, psi: f64) -> Option<f64> {
+        (0..self.disc.slices)
+            .filter_map(|j| {
+                self.slice_window(j, psi)
+                    .map(|(a, b)| self.total_wear_min(wear, j, a, b))
+            })
+            .reduce(f64::min)
+    }
+
+    /// The stretch [a, b] of the path of contact (m) that slice j's part of the contact line
+    /// covers at engagement ψ, clipped to [0, L]; `None` out of contact.
+    fn slice_window(&self, j: usize, psi: f64) -> Option<(f64, f64)> {
+        let u = psi * self.geo.base_pitch - self.shift(j);
+        let half = 0.5 * self.slice_width * self.geo.base_helix_angle.tan();
+        let (a, b) = ((u - half).max(0.0), (u + half).min(self.geo.path_length));
+        (b > a).then_some((a, b))
+    }
+
+    /// Least summed wear of both flanks of slice j over path positions [a, b], m: the profiles
+    /// are linear between grid points, so the minimum is at an end or at a grid point inside.
+    fn total_wear_min(&self, wear: &WearState, j: usize, a: f64, b: f64) -> f64 {
+        let p = self.disc.profile_points;
+        let du = self.du();
+        let (w1, w2) = (
+            &wear.pinion[j * p..(j + 1) * p],
+            &wear.wheel[j * p..(j + 1) * p],
+        );
+        let mut m = self.total_wear(wear, j, a).min(self.total_wear(wear, j, b));
+        let first = (a / du).floor() as usize + 1;
+        for k in first..p {
+            if k as f64 * du >= b {
+                break;
+            }
+            m = m.min(w1[k] + w2[k]);
+        }
+        m
+    }
+
+    /// Unloaded wear transmission error e_wear(φ) = min over the pairs in contact of their
+    /// gaps e_Lb,i, m (raw; see the module doc for why a minimum and not SPEC §2's sum).
     pub fn wear_te(&self, wear: &WearState, phase: f64) -> f64 {
         let phase = phase.rem_euclid(1.0);
         (0..self.pairs)
-            .filter_map(|i| {
-                (0..self.disc.slices)
-                    .filter_map(|j| {
-                        self.slice_u(j, phase + i as f64)
-                            .map(|(u, _)| self.total_wear(wear, j, u))
-                    })
-                    .reduce(f64::min)
-            })
+            .filter_map(|i| self.pair_wear_gap(wear, phase + i as f64))
+            .reduce(f64::min)
+            .unwrap_or(0.0)
+    }
+
+    /// SPEC §2's literal total Σ_i e_Lb,i over the pairs in contact, m: kept for comparison
+    /// (the dynamics does not use it; see the module doc).
+    pub fn wear_te_sum_of_pairs(&self, wear: &WearState, phase: f64) -> f64 {
+        let phase = phase.rem_euclid(1.0);
+        (0..self.pairs)
+            .filter_map(|i| self.pair_wear_gap(wear, phase + i as f64))
             .sum()
     }
 
@@ -385,12 +529,34 @@ impl MeshModel {
             }
             k_m.push(sum);
         }
-        let e_wear = phase.iter().map(|&ph| self.wear_te(wear, ph)).collect();
+        let f_n = self.normal_load();
+        let mut e_wear = Vec::with_capacity(n);
+        let mut gap = Vec::with_capacity(n * self.pairs);
+        let mut loaded_te = Vec::with_capacity(n);
+        let mut g = vec![0.0; self.pairs];
+        for (row, &ph) in phase.iter().enumerate() {
+            for (i, gi) in g.iter_mut().enumerate() {
+                *gi = self
+                    .pair_wear_gap(wear, ph + i as f64)
+                    .unwrap_or(f64::INFINITY);
+            }
+            let e = g.iter().copied().fold(f64::INFINITY, f64::min);
+            let e = if e.is_finite() { e } else { 0.0 };
+            e_wear.push(e);
+            for &gi in &g {
+                gap.push(if gi.is_finite() { gi - e } else { 0.0 });
+            }
+            let k_row = &k_pair[row * self.pairs..(row + 1) * self.pairs];
+            let r_row = &gap[row * self.pairs..(row + 1) * self.pairs];
+            loaded_te.push(e + loaded_approach(k_row, r_row, f_n));
+        }
         MeshCurves {
             phase,
             k_m,
             k_pair,
             e_wear,
+            gap,
+            loaded_te,
         }
     }
 
@@ -408,11 +574,16 @@ impl MeshModel {
         let mut parts = Vec::with_capacity(n * self.pairs * 2);
         for (row, &ph) in curves.phase.iter().enumerate() {
             let km = curves.k_m[row];
+            let k_row = &curves.k_pair[row * self.pairs..(row + 1) * self.pairs];
+            let r_row = &curves.gap[row * self.pairs..(row + 1) * self.pairs];
+            let delta = loaded_approach(k_row, r_row, f_n);
             for i in 0..self.pairs {
                 let psi = ph + i as f64;
-                let k_i = curves.k_pair[row * self.pairs + i];
-                let share = if km > 0.0 { k_i / km } else { 0.0 };
-                lsf.push(share);
+                let k_i = k_row[i];
+                lsf.push(if km > 0.0 { k_i / km } else { 0.0 });
+                // The static loaded share: a pair whose gap the approach has not closed
+                // carries no load and no friction (= k_i / k_m without wear).
+                let share = k_i * (delta - r_row[i]).max(0.0) / f_n;
                 let mut acc = [FrictionPart::default(); 2];
                 let mut counts = [0.0f64; 2];
                 let total: f64 = (0..self.disc.slices)
@@ -466,11 +637,31 @@ impl MeshModel {
             reference_speed: omega1,
             wear_te_fourier: fourier,
             wear_te_raw: curves.e_wear.clone(),
+            loaded_te: curves.loaded_te.clone(),
             wear_cycles: wear.cycles,
         };
+        let pairs = self.pairs;
         for row in 0..n {
-            t.rows[row * COLS] = curves.k_m[row];
-            t.rows[row * COLS + 1] = fourier_eval(&t.wear_te_fourier, curves.phase[row]);
+            let r = &mut t.rows[row * COLS..(row + 1) * COLS];
+            r[0] = curves.k_m[row];
+            r[1] = fourier_eval(&t.wear_te_fourier, curves.phase[row]);
+            r[COL_K_PAIR..COL_K_PAIR + pairs]
+                .copy_from_slice(&curves.k_pair[row * pairs..(row + 1) * pairs]);
+            r[COL_GAP..COL_GAP + pairs]
+                .copy_from_slice(&curves.gap[row * pairs..(row + 1) * pairs]);
+        }
+        // The closing row (φ = 1) is the first one with the pairs renumbered: pair i at
+        // engagement 1 + i is pair i + 1 at φ = 0, and the last pair has left contact.
+        let (head, tail) = t.rows.split_at_mut(n * COLS);
+        tail[..COL_K_PAIR].copy_from_slice(&head[..COL_K_PAIR]);
+        for i in 0..MAX_PAIRS {
+            let (k, r) = if i + 1 < pairs {
+                (head[COL_K_PAIR + i + 1], head[COL_GAP + i + 1])
+            } else {
+                (0.0, 0.0)
+            };
+            tail[COL_K_PAIR + i] = k;
+            tail[COL_GAP + i] = r;
         }
         t.set_speed(omega1);
         t
@@ -524,11 +715,13 @@ impl MeshTables {
                 tilt += f * part.z;
                 mu_mean += part.load * mu;
             }
-            let r = &mut self.rows[row * COLS + 2..row * COLS + COLS];
+            let r = &mut self.rows[row * COLS + 2..row * COLS + COL_K_PAIR];
             r.copy_from_slice(&[ff, a1, a2, tilt, mu_mean]);
         }
+        // The closing row repeats the first one's friction columns (its pair columns are
+        // renumbered, see [`MeshModel::tables`]).
         let (head, tail) = self.rows.split_at_mut(self.n * COLS);
-        tail.copy_from_slice(&head[..COLS]);
+        tail[2..COL_K_PAIR].copy_from_slice(&head[2..COL_K_PAIR]);
     }
 
     /// Everything the dynamics needs at mesh phase `phase` (mesh periods; any real value,
@@ -549,6 +742,8 @@ impl MeshTables {
             friction_arm2: l(4),
             friction_tilt_arm: l(5),
             mu_mean: l(6),
+            k_pair: std::array::from_fn(|i| l(COL_K_PAIR + i)),
+            gap: std::array::from_fn(|i| l(COL_GAP + i)),
         }
     }
 

@@ -21,8 +21,14 @@ pub struct WearLevelSummary {
     pub max_wear_depth_pinion_m: f64,
     /// Deepest wear on the wheel flanks, m.
     pub max_wear_depth_wheel_m: f64,
-    /// Peak-to-peak of the raw wear transmission error over a mesh period, m.
+    /// Peak-to-peak of the raw unloaded wear transmission error (min over the pairs' gaps,
+    /// see [`super::mesh`]) over a mesh period, m.
     pub wear_te_peak_to_peak_m: f64,
+    /// Peak-to-peak of SPEC §2's literal sum of the pairs' gaps, m (for comparison only).
+    pub wear_te_sum_of_pairs_peak_to_peak_m: f64,
+    /// Peak-to-peak of the loaded static TE under the nominal load (wear gaps + elastic
+    /// deflection of the pairs in parallel), m.
+    pub loaded_te_peak_to_peak_m: f64,
     /// Peak-to-peak of its fifth-order Fourier fit (what the dynamics uses), m.
     pub wear_te_fit_peak_to_peak_m: f64,
     /// Fourier coefficients [a0, a1, b1, …, a5, b5] of the wear TE, m.
@@ -69,6 +75,10 @@ impl WearLevelSummary {
             max_wear_depth_pinion_m: wear.pinion.iter().copied().fold(0.0, f64::max),
             max_wear_depth_wheel_m: wear.wheel.iter().copied().fold(0.0, f64::max),
             wear_te_peak_to_peak_m: peak_to_peak(tables.wear_te_raw.iter().copied()),
+            wear_te_sum_of_pairs_peak_to_peak_m: peak_to_peak(
+                (0..n).map(|k| model.wear_te_sum_of_pairs(wear, k as f64 / n as f64)),
+            ),
+            loaded_te_peak_to_peak_m: peak_to_peak(tables.loaded_te.iter().copied()),
             wear_te_fit_peak_to_peak_m: fit_pp,
             wear_te_fourier_m: tables.wear_te_fourier.to_vec(),
             mean_friction_coefficient: mu,
