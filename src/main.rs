@@ -28,6 +28,11 @@ enum Command {
     Sweep(cli::sweep::SweepArgs),
     /// Print the effective parameters (defaults, file and overrides applied) as a ROS 2 params file.
     Params(cli::ParamArgs),
+    /// Condition indicators per accelerometer of a rosbag2 bag (this tool's or one recorded
+    /// from the node): RMS, peak, crest factor, kurtosis, mesh lines, sideband energy ratio,
+    /// time-synchronous average with FM0 / FM4.
+    #[cfg(feature = "bag")]
+    Analyze(cli::analyze::AnalyzeArgs),
     /// rosbag2 bag tools (MCAP storage).
     #[cfg(feature = "bag")]
     Bag {
@@ -50,6 +55,8 @@ fn main() -> ExitCode {
         Command::Simulate(args) => cli::simulate::run(&args),
         Command::Sweep(args) => cli::sweep::run(&args),
         Command::Params(args) => cli::print_params(&args),
+        #[cfg(feature = "bag")]
+        Command::Analyze(args) => cli::analyze::run(&args),
         #[cfg(feature = "bag")]
         Command::Bag { command } => cli::bag::run(&command),
     };

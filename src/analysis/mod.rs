@@ -2,6 +2,7 @@
 //!
 //! - [`spectrum`]: windowed one-sided amplitude spectrum in physical units, peaks, line and
 //!   sideband detection (mesh frequency, harmonics, shaft frequencies, f_m/q families).
+//! - [`condition`]: a condition-monitoring report of one accelerometer signal.
 //! - [`stft`]: short-time Fourier transform (time–frequency amplitude map).
 //! - [`poincare`]: stroboscopic Poincaré sections (from a uniform record or while integrating),
 //!   phase portraits, peak-to-peak.
@@ -16,6 +17,7 @@
 
 pub mod bifurcation;
 pub mod classify;
+pub mod condition;
 pub mod indicators;
 pub mod lyapunov;
 pub mod poincare;

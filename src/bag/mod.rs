@@ -10,11 +10,13 @@
 //! - [`writer`]: [`BagWriter`], chunked and compressed, split by size or duration.
 //! - [`reader`]: [`BagReader`], streaming across split files, tolerant of an unfinished file.
 //! - [`repair`]: rewrites an unfinished recording into a complete bag.
+//! - [`telemetry`]: [`TelemetryRecorder`], the telemetry driver's blocks as topics.
 
 pub mod cdr;
 pub mod reader;
 pub mod repair;
 pub mod schema;
+pub mod telemetry;
 pub mod writer;
 
 use std::path::PathBuf;
@@ -23,6 +25,7 @@ use thiserror::Error;
 
 pub use reader::{BagMessage, BagReader};
 pub use repair::{repair, RepairSummary};
+pub use telemetry::TelemetryRecorder;
 pub use writer::{
     BagOptions, BagSummary, BagWriter, Compression, Durability, History, QosProfile, Reliability,
     TopicId,

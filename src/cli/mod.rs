@@ -1,7 +1,10 @@
 //! Command implementations (the CLI edge: files, figures, terminal output).
 
 #[cfg(feature = "bag")]
+pub mod analyze;
+#[cfg(feature = "bag")]
 pub mod bag;
+pub mod record;
 pub mod simulate;
 pub mod sweep;
 pub mod tvms;
@@ -17,12 +20,18 @@ use gearbox_sim::error::ConfigError;
 pub enum CliError {
     Input(String),
     Run(String),
+    /// Stopped by a signal after finishing its output (exit status 128 + signal).
+    Interrupted {
+        signal: i32,
+        message: String,
+    },
 }
 
 impl CliError {
     pub fn message(&self) -> &str {
         match self {
             CliError::Input(m) | CliError::Run(m) => m,
+            CliError::Interrupted { message, .. } => message,
         }
     }
 
@@ -30,6 +39,7 @@ impl CliError {
         match self {
             CliError::Input(_) => 2,
             CliError::Run(_) => 1,
+            CliError::Interrupted { signal, .. } => (128 + signal).clamp(1, 255) as u8,
         }
     }
 }

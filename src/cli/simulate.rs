@@ -13,7 +13,7 @@ use gearbox_sim::plot::{draw_heatmap, draw_panels, HeatMap, Panel, Series};
 use gearbox_sim::study::{self, CaseSettings};
 use serde::Serialize;
 
-use super::{write_file, CliError, ParamArgs};
+use super::{record, write_file, CliError, ParamArgs};
 
 #[derive(Debug, Clone, Args)]
 pub struct SimulateArgs {
@@ -39,9 +39,19 @@ pub struct SimulateArgs {
     /// Skip the top Lyapunov exponent (halves the run time).
     #[arg(long)]
     pub no_lyapunov: bool,
-    /// Do not record `DIR/bag` (a rosbag2 bag of every sensor, tachometer and state topic).
+    /// Do not record the bag (a rosbag2 bag of every sensor, tachometer and state topic).
     #[arg(long)]
     pub no_bag: bool,
+    /// Where the bag goes (default `DIR/bag`; replaced if it exists).
+    #[arg(long, value_name = "BAG_DIR")]
+    pub bag: Option<PathBuf>,
+    /// Also write the sensor signals to FILE as CSV: `sample,time_s,<sensor>_m_per_s2,…`
+    /// (the same float32 values as the bag's AccelerationBlock messages).
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Simulated time of the recorded telemetry (bag, CSV), s (default: --duration).
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+    pub record_duration: Option<f64>,
 }
 
 /// `summary.json`.
@@ -82,11 +92,15 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         layers.set_value("--wear-cycles", "wear_cycles", serde_json::json!(n))?;
     }
     let params = layers.validate()?;
-    if !(args.duration.is_finite() && args.duration > 0.0 && args.duration <= 3600.0) {
-        return Err(CliError::Input(format!(
-            "--duration {}: must be a number of seconds in (0, 3600]",
-            args.duration
-        )));
+    for (flag, d) in [
+        ("--duration", Some(args.duration)),
+        ("--record-duration", args.record_duration),
+    ] {
+        if let Some(d) = d.filter(|d| !(d.is_finite() && *d > 0.0 && *d <= 3600.0)) {
+            return Err(CliError::Input(format!(
+                "{flag} {d}: must be a number of seconds in (0, 3600]"
+            )));
+        }
     }
     let f_m = study::mesh_frequency(&params);
     let shafts = study::shaft_frequencies(&params);
@@ -153,16 +167,43 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         summary.realtime_factor
     );
     println!("wrote {}/summary.json and figures", args.out.display());
+    let targets = record::Targets {
+        #[cfg(feature = "bag")]
+        bag: (!args.no_bag).then(|| args.bag.clone().unwrap_or_else(|| args.out.join("bag"))),
+        csv: args.csv.clone(),
+    };
     #[cfg(feature = "bag")]
-    if !args.no_bag {
-        let dir = args.out.join("bag");
-        let summary = record_bag(&params, tables, args.duration, &dir)?;
-        println!(
-            "wrote the bag {} ({} messages, {} topics)",
-            dir.display(),
-            summary.message_count,
-            summary.topic_message_counts.len()
-        );
+    let any = targets.bag.is_some() || targets.csv.is_some();
+    #[cfg(not(feature = "bag"))]
+    let any = targets.csv.is_some();
+    if any {
+        let duration = args.record_duration.unwrap_or(args.duration);
+        let o = record::record(&params, tables, duration, &targets)?;
+        let mut wrote = Vec::new();
+        #[cfg(feature = "bag")]
+        if let Some(b) = &o.bag {
+            wrote.push(format!(
+                "the bag {} ({} messages, {} topics)",
+                b.dir.display(),
+                b.message_count,
+                b.topic_message_counts.len()
+            ));
+        }
+        if let Some(c) = &targets.csv {
+            wrote.push(format!("{} ({} rows)", c.display(), o.csv_rows));
+        }
+        let wrote = wrote.join(" and ");
+        if let Some(signal) = o.interrupted {
+            return Err(CliError::Interrupted {
+                signal,
+                message: format!(
+                    "interrupted by {} after {:.3} s of {duration} s of telemetry: finished {wrote}",
+                    record::signal_name(signal),
+                    o.simulated_s
+                ),
+            });
+        }
+        println!("wrote {wrote}");
     }
     Ok(())
 }
@@ -285,77 +326,4 @@ fn figures(
         draw_heatmap(&dir.join("time_frequency.png"), &heat, (1100, 600))?;
     }
     Ok(())
-}
-
-/// Runs the telemetry (the model with its sensors) for `duration` seconds, faster than real
-/// time, into a rosbag2 bag at `dir` (replacing an earlier one), with a progress bar. The bag
-/// timeline is the simulation clock: every message of a block is logged at the block's end,
-/// when its last sample is due.
-#[cfg(feature = "bag")]
-fn record_bag(
-    params: &gearbox_sim::config::Params,
-    tables: gearbox_sim::gear::mesh::MeshTables,
-    duration: f64,
-    dir: &Path,
-) -> Result<gearbox_sim::bag::writer::BagSummary, CliError> {
-    use gearbox_sim::bag::writer::{BagOptions, BagWriter, QosProfile, TopicId};
-    use gearbox_sim::msgs::{AccelerationBlock, GearboxState, TachoPulses};
-    use gearbox_sim::simulation::{Telemetry, TelemetryMessage};
-    use std::collections::BTreeMap;
-
-    let run = |e: String| CliError::Run(e);
-    if dir.exists() {
-        std::fs::remove_dir_all(dir).map_err(|e| {
-            run(format!(
-                "{}: cannot replace the old bag: {e}",
-                dir.display()
-            ))
-        })?;
-    }
-    let mut tele = Telemetry::new(params, tables).map_err(|e| run(e.to_string()))?;
-    let mut bag = BagWriter::create(dir, BagOptions::default()).map_err(|e| run(e.to_string()))?;
-    let blocks = (duration / tele.block_duration()).ceil().max(1.0) as u64;
-    let bar = indicatif::ProgressBar::new(blocks);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "recording {elapsed_precise} [{bar:40}] {pos}/{len} blocks, eta {eta}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    let mut topics: BTreeMap<String, TopicId> = BTreeMap::new();
-    let mut out = Vec::new();
-    let qos = QosProfile::reliable(10);
-    for _ in 0..blocks {
-        out.clear();
-        tele.next_block(&mut out).map_err(|e| run(e.to_string()))?;
-        let t_ns = (tele.simulation().time() * 1e9).round() as u64;
-        for m in &out {
-            // The node's default namespace is `/`: topics as `ros2 bag record` would name them.
-            let topic = format!("/{}", m.topic());
-            let id = match topics.get(&topic) {
-                Some(id) => *id,
-                None => {
-                    let id = match m {
-                        TelemetryMessage::Acceleration(_) => {
-                            bag.add_topic::<AccelerationBlock>(&topic, qos)
-                        }
-                        TelemetryMessage::Tacho(_) => bag.add_topic::<TachoPulses>(&topic, qos),
-                        TelemetryMessage::State(_) => bag.add_topic::<GearboxState>(&topic, qos),
-                    }
-                    .map_err(|e| run(e.to_string()))?;
-                    topics.insert(topic, id);
-                    id
-                }
-            };
-            match m {
-                TelemetryMessage::Acceleration(a) => bag.write(id, t_ns, t_ns, a),
-                TelemetryMessage::Tacho(t) => bag.write(id, t_ns, t_ns, t),
-                TelemetryMessage::State(s) => bag.write(id, t_ns, t_ns, s),
-            }
-            .map_err(|e| run(e.to_string()))?;
-        }
-        bar.inc(1);
-    }
-    bar.finish_and_clear();
-    bag.finish().map_err(|e| run(e.to_string()))
 }

@@ -1,0 +1,79 @@
+//! [`TelemetryRecorder`]: the messages of a [`Telemetry`](crate::simulation::Telemetry) run
+//! into a bag, one topic per sensor, shaft and the state, named as the node publishes them in a
+//! namespace (`/` by default: `/accel/<sensor>`, `/tacho/<shaft>`, `/state`).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use super::writer::{BagOptions, BagSummary, BagWriter, QosProfile, TopicId};
+use super::BagError;
+use crate::msgs::{AccelerationBlock, GearboxState, TachoPulses};
+use crate::simulation::TelemetryMessage;
+
+/// Records telemetry blocks into a bag directory.
+pub struct TelemetryRecorder {
+    writer: BagWriter,
+    namespace: String,
+    qos: QosProfile,
+    topics: BTreeMap<String, TopicId>,
+}
+
+impl TelemetryRecorder {
+    /// Creates the bag at `dir` (see [`BagWriter::create`]); topics are added as their first
+    /// message comes, under `namespace` (`/` or e.g. `/gearbox`), offered with `qos`.
+    pub fn create(
+        dir: &Path,
+        options: BagOptions,
+        namespace: &str,
+        qos: QosProfile,
+    ) -> Result<Self, BagError> {
+        let mut namespace = namespace.trim_end_matches('/').to_string();
+        namespace.push('/');
+        if !namespace.starts_with('/') {
+            namespace.insert(0, '/');
+        }
+        Ok(Self {
+            writer: BagWriter::create(dir, options)?,
+            namespace,
+            qos,
+            topics: BTreeMap::new(),
+        })
+    }
+
+    /// Writes the messages of one block, all logged (and published) at `t_ns`.
+    pub fn write_block(
+        &mut self,
+        t_ns: u64,
+        messages: &[TelemetryMessage],
+    ) -> Result<(), BagError> {
+        for m in messages {
+            let topic = format!("{}{}", self.namespace, m.topic());
+            let id = match self.topics.get(&topic) {
+                Some(id) => *id,
+                None => {
+                    let (w, qos) = (&mut self.writer, self.qos);
+                    let id = match m {
+                        TelemetryMessage::Acceleration(_) => {
+                            w.add_topic::<AccelerationBlock>(&topic, qos)
+                        }
+                        TelemetryMessage::Tacho(_) => w.add_topic::<TachoPulses>(&topic, qos),
+                        TelemetryMessage::State(_) => w.add_topic::<GearboxState>(&topic, qos),
+                    }?;
+                    self.topics.insert(topic, id);
+                    id
+                }
+            };
+            match m {
+                TelemetryMessage::Acceleration(a) => self.writer.write(id, t_ns, t_ns, a),
+                TelemetryMessage::Tacho(t) => self.writer.write(id, t_ns, t_ns, t),
+                TelemetryMessage::State(s) => self.writer.write(id, t_ns, t_ns, s),
+            }?;
+        }
+        Ok(())
+    }
+
+    /// Finishes the bag (summary, metadata.yaml).
+    pub fn finish(self) -> Result<BagSummary, BagError> {
+        self.writer.finish()
+    }
+}

@@ -1,0 +1,559 @@
+//! `gearbox-sim analyze BAG`: condition indicators per accelerometer of a rosbag2 bag — one
+//! that `simulate` wrote, or one that `ros2 bag record` made from the node. Topics are matched
+//! by message type, not by name, so any namespace works (`/accel/x`, `/gearbox/accel/x`).
+//!
+//! The mesh frequency comes from the tachometer (pinion pulses × z₁, or wheel pulses × z₂), as
+//! a diagnosis tool without labels must get it; only a bag without any tachometer falls back
+//! to the ground-truth `/state` topic, and the report says so.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::io::Read as _;
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use gearbox_sim::analysis::condition::{
+    condition_report, shaft_frequency_from_pulses, ConditionReport, ShaftInput,
+};
+use gearbox_sim::bag::{BagError, BagMessage, BagReader};
+use gearbox_sim::msgs::{AccelerationBlock, GearboxState, RosMessage, TachoPulses};
+use gearbox_sim::plot::{draw_panels, Panel, Series};
+use serde::Serialize;
+
+use super::{CliError, ParamArgs};
+
+#[derive(Debug, Clone, Args)]
+pub struct AnalyzeArgs {
+    /// A bag directory (metadata.yaml beside NAME_0.mcap, …) or one .mcap file.
+    pub bag: PathBuf,
+    /// Print the report as JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Draw each sensor's spectrum and pinion time-synchronous average into FILE.png.
+    #[arg(long, value_name = "FILE.png")]
+    pub plot: Option<PathBuf>,
+    /// Leave out the first SECONDS of every signal (a start-up transient).
+    #[arg(long, value_name = "SECONDS", default_value_t = 0.0)]
+    pub skip: f64,
+    /// Mesh harmonics to report (f_m, 2 f_m, …; those below 0.45 f_s).
+    #[arg(long, default_value_t = 5)]
+    pub harmonics: usize,
+    /// Tooth counts come from the parameters (`pinion_teeth`, `wheel_teeth`).
+    #[command(flatten)]
+    pub params: ParamArgs,
+}
+
+/// One sensor's stream assembled from its blocks.
+struct Stream {
+    topic: String,
+    sensor_id: String,
+    frame_id: String,
+    unit: String,
+    sample_rate: f64,
+    /// (first_sample_index, stamp of the first sample in ns, samples).
+    blocks: Vec<(u64, u64, Vec<f32>)>,
+}
+
+#[derive(Default)]
+struct Tacho {
+    topic: String,
+    pulses_per_rev: u32,
+    pulses_ns: Vec<u64>,
+}
+
+#[derive(Debug, Serialize)]
+struct SensorReport {
+    sensor_id: String,
+    topic: String,
+    frame_id: String,
+    unit: String,
+    sample_rate_hz: f64,
+    /// Samples analysed (the longest gap-free run after `--skip`).
+    samples: usize,
+    first_sample_index: u64,
+    /// Gaps in the sample indices (dropped messages); the longest gap-free run is analysed.
+    gaps: usize,
+    start_time_s: f64,
+    duration_s: f64,
+    #[serde(flatten)]
+    report: ConditionReport,
+}
+
+#[derive(Debug, Serialize)]
+struct Report {
+    bag: String,
+    files: Vec<String>,
+    messages: u64,
+    pinion_teeth: usize,
+    wheel_teeth: usize,
+    mesh_frequency_hz: Option<f64>,
+    /// "tacho …", "state …" (ground truth, no tachometer) or null.
+    mesh_frequency_source: Option<String>,
+    /// [pinion, wheel], Hz.
+    shaft_frequencies_hz: Option<[f64; 2]>,
+    notes: Vec<String>,
+    sensors: Vec<SensorReport>,
+}
+
+const MCAP_MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
+
+fn input(path: &Path, what: impl std::fmt::Display) -> CliError {
+    CliError::Input(format!("{}: {what}", path.display()))
+}
+
+fn bag_error(e: BagError) -> CliError {
+    // Whatever a bag holds is the user's input: a bag that cannot be read is bad input.
+    CliError::Input(e.to_string())
+}
+
+fn decode<T: RosMessage + serde::de::DeserializeOwned>(
+    bag: &Path,
+    m: &BagMessage,
+) -> Result<T, CliError> {
+    m.decode::<T>().map_err(|e| {
+        input(
+            bag,
+            format_args!("topic {}: cannot decode a message: {e}", m.topic.name),
+        )
+    })
+}
+
+pub fn run(args: &AnalyzeArgs) -> Result<(), CliError> {
+    let params = args.params.params()?;
+    let (z1, z2) = (params.gear.z1 as usize, params.gear.z2 as usize);
+    if !(args.skip.is_finite() && args.skip >= 0.0) {
+        return Err(CliError::Input(format!(
+            "--skip {}: must be a number of seconds ≥ 0",
+            args.skip
+        )));
+    }
+    let path = &args.bag;
+    if !path.exists() {
+        return Err(input(path, "no such file or directory"));
+    }
+    let reader = BagReader::open(path).map_err(bag_error)?;
+    let files: Vec<PathBuf> = reader.files().to_vec();
+    for f in &files {
+        let mut head = [0u8; 8];
+        let ok = std::fs::File::open(f)
+            .and_then(|mut file| file.read_exact(&mut head))
+            .is_ok();
+        if !ok || &head != MCAP_MAGIC {
+            return Err(input(f, "not an MCAP file (no MCAP magic at its start)"));
+        }
+    }
+    let mut streams: BTreeMap<String, Stream> = BTreeMap::new();
+    let mut tachos: BTreeMap<String, Tacho> = BTreeMap::new();
+    let mut state_fm: Vec<f64> = Vec::new();
+    let mut topics_seen: BTreeMap<String, String> = BTreeMap::new();
+    let mut messages = 0u64;
+    for m in reader {
+        let m = m.map_err(bag_error)?;
+        messages += 1;
+        topics_seen
+            .entry(m.topic.name.clone())
+            .or_insert_with(|| m.topic.type_name.clone());
+        match m.topic.type_name.as_str() {
+            AccelerationBlock::TYPE_NAME => {
+                let b: AccelerationBlock = decode(path, &m)?;
+                let s = streams
+                    .entry(m.topic.name.clone())
+                    .or_insert_with(|| Stream {
+                        topic: m.topic.name.clone(),
+                        sensor_id: b.sensor_id.clone(),
+                        frame_id: b.header.frame_id.clone(),
+                        unit: b.unit.clone(),
+                        sample_rate: b.sample_rate,
+                        blocks: Vec::new(),
+                    });
+                if b.sample_rate != s.sample_rate {
+                    return Err(input(
+                        path,
+                        format_args!(
+                            "topic {}: sample rate changes from {} Hz to {} Hz",
+                            s.topic, s.sample_rate, b.sample_rate
+                        ),
+                    ));
+                }
+                s.blocks
+                    .push((b.first_sample_index, b.header.stamp.as_nanos(), b.samples));
+            }
+            TachoPulses::TYPE_NAME => {
+                let p: TachoPulses = decode(path, &m)?;
+                let t = tachos.entry(p.shaft.clone()).or_default();
+                t.topic = m.topic.name.clone();
+                t.pulses_per_rev = p.pulses_per_rev;
+                t.pulses_ns
+                    .extend(p.pulse_times.iter().map(|t| t.as_nanos()));
+            }
+            GearboxState::TYPE_NAME => {
+                let s: GearboxState = decode(path, &m)?;
+                if s.mesh_frequency_hz.is_finite() && s.mesh_frequency_hz > 0.0 {
+                    state_fm.push(s.mesh_frequency_hz);
+                }
+            }
+            _ => {}
+        }
+    }
+    if streams.is_empty() {
+        let list = if topics_seen.is_empty() {
+            "no messages".to_string()
+        } else {
+            topics_seen
+                .iter()
+                .map(|(t, ty)| format!("{t} ({ty})"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        return Err(input(
+            path,
+            format_args!(
+                "no {} topic to analyse (found: {list})",
+                AccelerationBlock::TYPE_NAME
+            ),
+        ));
+    }
+
+    // Shaft speeds and the mesh frequency: tachometer first, ground truth only without one.
+    let mut notes = Vec::new();
+    let revs_of = |t: &Tacho| -> Vec<f64> {
+        let mut v: Vec<u64> = t.pulses_ns.clone();
+        v.sort_unstable();
+        v.dedup();
+        let step = t.pulses_per_rev.max(1) as usize;
+        v.iter().step_by(step).map(|&ns| ns as f64 * 1e-9).collect()
+    };
+    let speed_of = |t: &Tacho| -> Option<f64> {
+        let mut v: Vec<f64> = t.pulses_ns.iter().map(|&ns| ns as f64 * 1e-9).collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+        shaft_frequency_from_pulses(&v, t.pulses_per_rev)
+    };
+    let ratio = z1 as f64 / z2 as f64;
+    let pinion = tachos
+        .get("pinion")
+        .and_then(|t| speed_of(t).map(|f| (t, f)));
+    let wheel = tachos
+        .get("wheel")
+        .and_then(|t| speed_of(t).map(|f| (t, f)));
+    for shaft in tachos.keys().filter(|k| *k != "pinion" && *k != "wheel") {
+        notes.push(format!("tachometer of an unknown shaft `{shaft}` ignored"));
+    }
+    let (shafts, source): (Option<[f64; 2]>, Option<String>) = match (pinion, wheel) {
+        (Some((t, f1)), _) => (
+            Some([f1, f1 * ratio]),
+            Some(format!("tachometer {} × z1 = {z1}", t.topic)),
+        ),
+        (None, Some((t, f2))) => (
+            Some([f2 / ratio, f2]),
+            Some(format!("tachometer {} × z2 = {z2}", t.topic)),
+        ),
+        (None, None) if !state_fm.is_empty() => {
+            let fm = state_fm.iter().sum::<f64>() / state_fm.len() as f64;
+            notes.push(
+                "no tachometer pulses in the bag: f_m taken from the ground-truth state topic \
+                 (labels a diagnosis would not have); no time-synchronous average"
+                    .into(),
+            );
+            (
+                Some([fm / z1 as f64, fm / z1 as f64 * ratio]),
+                Some("state (ground truth: no tachometer in the bag)".into()),
+            )
+        }
+        (None, None) => {
+            notes.push(
+                "no tachometer and no state topic: mesh lines, sideband ratios and the \
+                 time-synchronous average are not computed"
+                    .into(),
+            );
+            (None, None)
+        }
+    };
+    let f_m = shafts.map(|s| s[0] * z1 as f64);
+    let pinion_revs = tachos.get("pinion").map(revs_of).unwrap_or_default();
+    let wheel_revs = tachos.get("wheel").map(revs_of).unwrap_or_default();
+
+    let mut sensors = Vec::new();
+    for s in streams.values_mut() {
+        s.blocks.sort_by_key(|b| b.0);
+        s.blocks.dedup_by_key(|b| b.0);
+        // Longest gap-free run of blocks.
+        let mut runs: Vec<(usize, usize)> = Vec::new(); // (start block, end block exclusive)
+        let mut start = 0;
+        for i in 1..=s.blocks.len() {
+            let gap = i == s.blocks.len()
+                || s.blocks[i].0 != s.blocks[i - 1].0 + s.blocks[i - 1].2.len() as u64;
+            if gap {
+                runs.push((start, i));
+                start = i;
+            }
+        }
+        let gaps = runs.len().saturating_sub(1);
+        let len =
+            |r: &(usize, usize)| -> usize { s.blocks[r.0..r.1].iter().map(|b| b.2.len()).sum() };
+        let best = *runs
+            .iter()
+            .max_by_key(|r| len(r))
+            .ok_or_else(|| input(path, format_args!("topic {}: no samples", s.topic)))?;
+        if gaps > 0 {
+            notes.push(format!(
+                "{}: {gaps} gap(s) in the sample indices; the longest gap-free run is analysed",
+                s.topic
+            ));
+        }
+        let first = &s.blocks[best.0];
+        let skip = (args.skip * s.sample_rate).round() as usize;
+        let signal: Vec<f64> = s.blocks[best.0..best.1]
+            .iter()
+            .flat_map(|b| b.2.iter().map(|&v| v as f64))
+            .skip(skip)
+            .collect();
+        if signal.len() < 64 {
+            return Err(input(
+                path,
+                format_args!(
+                    "topic {}: {} samples to analyse{}, need at least 64",
+                    s.topic,
+                    signal.len(),
+                    if skip > 0 { " after --skip" } else { "" }
+                ),
+            ));
+        }
+        let t0 = first.1 as f64 * 1e-9 + skip as f64 / s.sample_rate;
+        let shaft_inputs: Vec<ShaftInput<'_>> = match shafts {
+            Some([f1, f2]) => vec![
+                ShaftInput {
+                    name: "pinion",
+                    frequency: f1,
+                    teeth: z1,
+                    revolution_times: &pinion_revs,
+                },
+                ShaftInput {
+                    name: "wheel",
+                    frequency: f2,
+                    teeth: z2,
+                    revolution_times: &wheel_revs,
+                },
+            ],
+            None => Vec::new(),
+        };
+        let report = condition_report(
+            &signal,
+            s.sample_rate,
+            t0,
+            f_m,
+            args.harmonics,
+            &shaft_inputs,
+        )
+        .map_err(|e| input(path, format_args!("topic {}: {e}", s.topic)))?;
+        sensors.push(SensorReport {
+            sensor_id: s.sensor_id.clone(),
+            topic: s.topic.clone(),
+            frame_id: s.frame_id.clone(),
+            unit: s.unit.clone(),
+            sample_rate_hz: s.sample_rate,
+            samples: signal.len(),
+            first_sample_index: first.0 + skip as u64,
+            gaps,
+            start_time_s: t0,
+            duration_s: signal.len() as f64 / s.sample_rate,
+            report,
+        });
+    }
+    let report = Report {
+        bag: path.display().to_string(),
+        files: files.iter().map(|f| f.display().to_string()).collect(),
+        messages,
+        pinion_teeth: z1,
+        wheel_teeth: z2,
+        mesh_frequency_hz: f_m,
+        mesh_frequency_source: source,
+        shaft_frequencies_hz: shafts,
+        notes,
+        sensors,
+    };
+    if args.json {
+        let json =
+            serde_json::to_string_pretty(&report).map_err(|e| CliError::Run(e.to_string()))?;
+        println!("{json}");
+    } else {
+        print!("{}", table(&report));
+    }
+    if let Some(p) = &args.plot {
+        plot(p, &report).map_err(|e| CliError::Run(e.to_string()))?;
+        if !args.json {
+            println!("wrote {}", p.display());
+        }
+    }
+    Ok(())
+}
+
+fn fmt_opt(v: Option<f64>, prec: usize) -> String {
+    match v {
+        Some(v) if v.is_finite() => format!("{v:.prec$}"),
+        _ => "-".into(),
+    }
+}
+
+fn table(r: &Report) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "bag {} ({} messages)", r.bag, r.messages);
+    match (
+        r.mesh_frequency_hz,
+        &r.mesh_frequency_source,
+        r.shaft_frequencies_hz,
+    ) {
+        (Some(fm), Some(src), Some([f1, f2])) => {
+            let _ = writeln!(
+                s,
+                "f_m = {fm:.2} Hz from the {src}; shafts {f1:.3} Hz ({:.1} r/min) and {f2:.3} Hz",
+                f1 * 60.0
+            );
+        }
+        _ => {
+            let _ = writeln!(s, "f_m unknown");
+        }
+    }
+    for n in &r.notes {
+        let _ = writeln!(s, "note: {n}");
+    }
+    let unit = r.sensors.first().map(|x| x.unit.as_str()).unwrap_or("");
+    let _ = writeln!(
+        s,
+        "{:<18} {:>8} {:>7} {:>10} {:>10} {:>6} {:>8} {:>10} {:>10} {:>10} {:>7} {:>7} {:>6} {:>6} {:>6} {:>6}",
+        "sensor",
+        "samples",
+        "dur s",
+        format!("RMS {unit}"),
+        "peak",
+        "crest",
+        "kurtosis",
+        "f_m Hz",
+        "A(f_m)",
+        "A(2f_m)",
+        "SER p",
+        "SER w",
+        "FM0 p",
+        "FM4 p",
+        "FM0 w",
+        "FM4 w"
+    );
+    for x in &r.sensors {
+        let c = &x.report;
+        let line = |k: usize| c.mesh_lines.get(k);
+        let ser = |sh: &str| {
+            c.sideband_energy_ratio
+                .iter()
+                .find(|v| v.shaft == sh)
+                .map(|v| v.ratio)
+        };
+        let sync = |sh: &str| c.synchronous.iter().find(|v| v.shaft == sh);
+        let _ = writeln!(
+            s,
+            "{:<18} {:>8} {:>7.3} {:>10.4} {:>10.4} {:>6.2} {:>8.3} {:>10} {:>10} {:>10} {:>7} {:>7} {:>6} {:>6} {:>6} {:>6}",
+            x.sensor_id,
+            x.samples,
+            x.duration_s,
+            c.statistics.rms,
+            c.statistics.peak,
+            c.statistics.crest_factor,
+            c.statistics.kurtosis,
+            fmt_opt(line(0).map(|l| l.frequency), 2),
+            fmt_opt(line(0).map(|l| l.amplitude), 4),
+            fmt_opt(line(1).map(|l| l.amplitude), 4),
+            fmt_opt(ser("pinion"), 3),
+            fmt_opt(ser("wheel"), 3),
+            fmt_opt(sync("pinion").map(|v| v.fm0), 2),
+            fmt_opt(sync("pinion").map(|v| v.fm4), 2),
+            fmt_opt(sync("wheel").map(|v| v.fm0), 2),
+            fmt_opt(sync("wheel").map(|v| v.fm4), 2),
+        );
+    }
+    let revs: Vec<String> = r
+        .sensors
+        .first()
+        .map(|x| {
+            x.report
+                .synchronous
+                .iter()
+                .map(|v| {
+                    format!(
+                        "{} {} revolutions × {} points",
+                        v.shaft, v.revolutions, v.points
+                    )
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    if !revs.is_empty() {
+        let _ = writeln!(s, "time-synchronous averages: {}", revs.join(", "));
+    }
+    let _ = writeln!(
+        s,
+        "SER: sideband energy ratio, f_m ± 1…6 f_r of the pinion (p) / wheel (w) shaft; FM0 / FM4 of the TSA"
+    );
+    s
+}
+
+fn plot(path: &Path, r: &Report) -> Result<(), gearbox_sim::plot::PlotError> {
+    let mut panels = Vec::new();
+    for x in &r.sensors {
+        let c = &x.report;
+        let fmax = r
+            .mesh_frequency_hz
+            .map(|f| (5.5 * f).min(0.5 * x.sample_rate_hz))
+            .unwrap_or(0.5 * x.sample_rate_hz);
+        let pts: Vec<(f64, f64)> = c
+            .spectrum
+            .amplitudes
+            .iter()
+            .enumerate()
+            .map(|(k, &a)| (c.spectrum.frequency(k), a))
+            .filter(|(f, _)| *f <= fmax)
+            .collect();
+        let mut sp = Panel::new(
+            format!(
+                "{}: spectrum (Hann, Δf = {:.2} Hz)",
+                x.sensor_id, c.resolution_hz
+            ),
+            "frequency (Hz)",
+            format!("amplitude ({})", x.unit),
+        )
+        .with(Series::line("", pts));
+        let lines: Vec<(f64, f64)> = c
+            .mesh_lines
+            .iter()
+            .filter(|l| l.frequency.is_finite())
+            .map(|l| (l.frequency, l.amplitude))
+            .collect();
+        if !lines.is_empty() {
+            sp = sp.with(Series::dots("k·f_m", lines));
+        }
+        panels.push(sp);
+        let tsa = c.synchronous.iter().find(|v| v.shaft == "pinion");
+        let mut tp = Panel::new(
+            match tsa {
+                Some(v) => format!(
+                    "{}: pinion TSA ({} revolutions), FM0 {:.2}, FM4 {:.2}",
+                    x.sensor_id, v.revolutions, v.fm0, v.fm4
+                ),
+                None => format!("{}: no pinion tachometer, no TSA", x.sensor_id),
+            },
+            "pinion angle (deg)",
+            format!("acceleration ({})", x.unit),
+        );
+        if let Some(v) = tsa {
+            let n = v.tsa.len() as f64;
+            tp = tp.with(Series::line(
+                "",
+                v.tsa
+                    .iter()
+                    .enumerate()
+                    .map(|(j, &a)| (360.0 * j as f64 / n, a))
+                    .collect(),
+            ));
+        }
+        panels.push(tp);
+    }
+    draw_panels(path, &panels, 2, (800, 300))
+}
