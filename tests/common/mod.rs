@@ -4,6 +4,7 @@ use std::path::PathBuf;
 use std::process::Command;
 
 /// Runs the built `gearbox-sim` with `args`: (exit status, stdout, stderr).
+#[allow(dead_code)]
 pub fn run(args: &[&str]) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_gearbox-sim"))
         .args(args)
@@ -21,4 +22,89 @@ pub fn tmp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("gearbox-sim-tests-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     dir.join(name)
+}
+
+/// The python with the interop peers (mcap, mcap-ros2-support, rosbags): GEARBOX_SIM_PYTHON
+/// or `.venv-interop/`. None (the caller skips, loudly) outside CI; under CI (CI=true) a
+/// missing peer panics.
+#[allow(dead_code)]
+pub fn python_peers() -> Option<PathBuf> {
+    let py = std::env::var_os("GEARBOX_SIM_PYTHON")
+        .map(PathBuf::from)
+        .or_else(|| {
+            let venv =
+                std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv-interop/bin/python");
+            venv.is_file().then_some(venv)
+        })
+        .filter(|py| {
+            Command::new(py)
+                .args(["-c", "import mcap, mcap_ros2, rosbags"])
+                .status()
+                .is_ok_and(|s| s.success())
+        });
+    if py.is_none() {
+        let msg = "python peers (mcap, mcap-ros2-support, rosbags) not found: set \
+                   GEARBOX_SIM_PYTHON or run `python3 -m venv .venv-interop && \
+                   .venv-interop/bin/pip install -r tests/interop/requirements.txt`";
+        if std::env::var("CI").is_ok_and(|v| v == "true") {
+            panic!("{msg}");
+        }
+        eprintln!("\n!!!!!!!! SKIPPING the Python reader check: {msg} !!!!!!!!\n");
+    }
+    py
+}
+
+/// Reads a bag with BagReader and writes beside it the expected-values JSON that
+/// tests/interop/check_bag.py compares the Python readers' decoding with; runs the script.
+#[cfg(feature = "bag")]
+#[allow(dead_code)]
+pub fn check_with_python_readers(py: &std::path::Path, bag: &std::path::Path) {
+    use gearbox_sim::bag::BagReader;
+    use gearbox_sim::msgs::{AccelerationBlock, GearboxState, TachoPulses};
+    let mut topics = serde_json::Map::new();
+    let mut messages = Vec::new();
+    for m in BagReader::open(bag).expect("bag opens") {
+        let m = m.expect("message reads");
+        let value = match m.topic.type_name.as_str() {
+            "gearbox_msgs/msg/AccelerationBlock" => {
+                serde_json::to_value(m.decode::<AccelerationBlock>().unwrap()).unwrap()
+            }
+            "gearbox_msgs/msg/TachoPulses" => {
+                serde_json::to_value(m.decode::<TachoPulses>().unwrap()).unwrap()
+            }
+            "gearbox_msgs/msg/GearboxState" => {
+                serde_json::to_value(m.decode::<GearboxState>().unwrap()).unwrap()
+            }
+            other => panic!("unexpected type {other}"),
+        };
+        let e = topics
+            .entry(m.topic.name.clone())
+            .or_insert_with(|| serde_json::json!({"type": m.topic.type_name, "count": 0}));
+        e["count"] = serde_json::json!(e["count"].as_u64().unwrap() + 1);
+        messages.push(serde_json::json!({
+            "topic": m.topic.name,
+            "log_time": m.log_time_ns,
+            "publish_time": m.publish_time_ns,
+            "value": value,
+        }));
+    }
+    let expected = serde_json::json!({"topics": topics, "messages": messages});
+    let json_path = bag.with_extension("expected.json");
+    std::fs::write(&json_path, serde_json::to_vec(&expected).unwrap()).unwrap();
+    let script =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/interop/check_bag.py");
+    let out = Command::new(py)
+        .arg(script)
+        .arg(bag)
+        .arg(&json_path)
+        .output()
+        .expect("python runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}:\n{stdout}\n{}",
+        bag.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(stdout.matches("ok ").count(), 2, "{stdout}");
 }
