@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use super::reader::{bag_files, BagReader};
-use super::writer::{BagOptions, BagWriter, TopicId};
+use super::writer::{BagOptions, BagWriter, Compression, TopicId};
 use super::BagError;
 
 /// What a repair did.
@@ -28,8 +28,43 @@ fn io(path: &Path, operation: &'static str) -> impl FnOnce(std::io::Error) -> Ba
     }
 }
 
+/// The compression of the first chunk of an MCAP file (`zstd`, `lz4`, or `""` for none);
+/// `None` if the file has no readable chunk or an unknown compression.
+pub fn chunk_compression(path: &Path) -> Option<Compression> {
+    use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    use std::io::Read;
+    let mut file = std::io::BufReader::new(std::fs::File::open(path).ok()?);
+    let mut reader =
+        LinearReader::new_with_options(LinearReaderOptions::default().with_emit_chunks(true));
+    while let Some(event) = reader.next_event() {
+        match event.ok()? {
+            LinearReadEvent::ReadRequest(need) => {
+                let n = file.read(reader.insert(need)).ok()?;
+                reader.notify_read(n);
+            }
+            LinearReadEvent::Record { opcode, data } => {
+                if opcode == mcap::records::op::CHUNK {
+                    if let Ok(mcap::records::Record::Chunk { header, .. }) =
+                        mcap::parse_record(opcode, data)
+                    {
+                        return match header.compression.as_str() {
+                            "zstd" => Some(Compression::Zstd),
+                            "lz4" => Some(Compression::Lz4),
+                            "" => Some(Compression::None),
+                            _ => None,
+                        };
+                    }
+                    return None;
+                }
+            }
+        }
+    }
+    None
+}
+
 /// Rewrites the bag directory `dir` in place (through a temporary directory beside it, moved
-/// in only once complete). Messages keep their times, topics their schemas and QoS text.
+/// in only once complete). Messages keep their times, topics their schemas and QoS text, the
+/// files their chunk compression.
 /// Topics of a file that never got a message are kept too.
 pub fn repair(dir: &Path) -> Result<RepairSummary, BagError> {
     if !dir.is_dir() {
@@ -56,8 +91,14 @@ pub fn repair(dir: &Path) -> Result<RepairSummary, BagError> {
     if tmp.exists() {
         std::fs::remove_dir_all(&tmp).map_err(io(&tmp, "cannot remove an old repair directory"))?;
     }
+    // Keep the recording's chunk compression (zstd when no chunk can be read).
+    let compression = files
+        .iter()
+        .find_map(|f| chunk_compression(f))
+        .unwrap_or_default();
     let options = BagOptions {
         file_stem: Some(stem),
+        compression,
         ..BagOptions::default()
     };
     let mut writer = BagWriter::create(&tmp, options)?;

@@ -915,6 +915,42 @@ mod tests {
     }
 
     #[test]
+    fn repair_keeps_the_chunk_compression() {
+        use crate::bag::repair::chunk_compression;
+        for (name, compression) in [
+            ("zstd", Compression::Zstd),
+            ("lz4", Compression::Lz4),
+            ("none", Compression::None),
+        ] {
+            let dir = tmp(&format!("repair-{name}"));
+            write_bag(
+                &dir,
+                BagOptions {
+                    compression,
+                    chunk_size: 10_000,
+                    ..BagOptions::default()
+                },
+            );
+            let file = dir.join(format!("repair-{name}_0.mcap"));
+            assert_eq!(chunk_compression(&file), Some(compression), "{name}");
+            let bytes = std::fs::read(&file).unwrap();
+            std::fs::remove_file(dir.join("metadata.yaml")).unwrap();
+            std::fs::write(&file, &bytes[..bytes.len() * 6 / 10]).unwrap();
+            let r = repair(&dir).unwrap();
+            assert!(r.message_count > 0 && r.message_count < 600);
+            assert_eq!(
+                chunk_compression(&file),
+                Some(compression),
+                "{name} repaired"
+            );
+        }
+        // Not an MCAP file, or no chunk: unknown.
+        let junk = tmp("junk").with_extension("mcap");
+        std::fs::write(&junk, b"not mcap").unwrap();
+        assert_eq!(chunk_compression(&junk), None);
+    }
+
+    #[test]
     fn bad_use_is_an_error_not_a_panic() {
         let dir = tmp("errors");
         let mut w = BagWriter::create(&dir, BagOptions::default()).unwrap();
