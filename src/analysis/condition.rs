@@ -26,7 +26,7 @@ pub const SER_SIDEBANDS: usize = 6;
 pub fn shaft_frequency_from_pulses(pulse_times: &[f64], pulses_per_rev: u32) -> Option<f64> {
     let (first, last) = (pulse_times.first()?, pulse_times.last()?);
     let span = last - first;
-    if pulse_times.len() < 2 || pulses_per_rev == 0 || !(span > 0.0) {
+    if pulse_times.len() < 2 || pulses_per_rev == 0 || !span.is_finite() || span <= 0.0 {
         return None;
     }
     Some((pulse_times.len() - 1) as f64 / pulses_per_rev as f64 / span)
