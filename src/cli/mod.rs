@@ -1,7 +1,10 @@
 //! Command implementations (the CLI edge: files, figures, terminal output).
 
 #[cfg(feature = "bag")]
+pub mod analyze;
+#[cfg(feature = "bag")]
 pub mod bag;
+pub mod record;
 #[cfg(feature = "ros")]
 pub mod replay;
 #[cfg(feature = "ros")]
@@ -21,12 +24,18 @@ use gearbox_sim::error::ConfigError;
 pub enum CliError {
     Input(String),
     Run(String),
+    /// Stopped by a signal after finishing its output (exit status 128 + signal).
+    Interrupted {
+        signal: i32,
+        message: String,
+    },
 }
 
 impl CliError {
     pub fn message(&self) -> &str {
         match self {
             CliError::Input(m) | CliError::Run(m) => m,
+            CliError::Interrupted { message, .. } => message,
         }
     }
 
@@ -34,6 +43,7 @@ impl CliError {
         match self {
             CliError::Input(_) => 2,
             CliError::Run(_) => 1,
+            CliError::Interrupted { signal, .. } => (128 + signal).clamp(1, 255) as u8,
         }
     }
 }
