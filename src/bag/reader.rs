@@ -173,6 +173,83 @@ pub fn bag_files(path: &Path) -> Result<Vec<PathBuf>, BagError> {
     Ok(files.into_iter().map(|(_, _, p)| p).collect())
 }
 
+/// The topics of a bag from the summary sections of its files (no message is read), in
+/// channel order, each once. A file without a summary (an interrupted recording) is scanned.
+pub fn topics(path: &Path) -> Result<Vec<TopicInfo>, BagError> {
+    use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader};
+    let mut out: Vec<TopicInfo> = Vec::new();
+    for file in bag_files(path)? {
+        let io = |e: std::io::Error| BagError::Io {
+            path: file.clone(),
+            operation: "cannot read the summary",
+            source: e,
+        };
+        let mut f = File::open(&file).map_err(io)?;
+        let mut reader = SummaryReader::new();
+        let mut summary = None;
+        let mut failed = false;
+        while let Some(event) = reader.next_event() {
+            match event {
+                Ok(SummaryReadEvent::ReadRequest(need)) => {
+                    let n = f.read(reader.insert(need)).map_err(io)?;
+                    reader.notify_read(n);
+                }
+                Ok(SummaryReadEvent::SeekRequest(to)) => {
+                    let pos = f.seek(to).map_err(io)?;
+                    reader.notify_seeked(pos);
+                }
+                Err(_) => {
+                    failed = true;
+                    break;
+                }
+            }
+        }
+        if !failed {
+            summary = reader.finish();
+        }
+        let mut infos: Vec<TopicInfo> = match summary {
+            Some(s) if !s.channels.is_empty() => {
+                let mut chans: Vec<_> = s.channels.values().cloned().collect();
+                chans.sort_by_key(|c| c.id);
+                chans
+                    .into_iter()
+                    .map(|c| TopicInfo {
+                        name: c.topic.clone(),
+                        type_name: c
+                            .schema
+                            .as_ref()
+                            .map(|s| s.name.clone())
+                            .unwrap_or_default(),
+                        schema_text: c
+                            .schema
+                            .as_ref()
+                            .map(|s| String::from_utf8_lossy(&s.data).into_owned())
+                            .unwrap_or_default(),
+                        qos_yaml: c
+                            .metadata
+                            .get("offered_qos_profiles")
+                            .cloned()
+                            .unwrap_or_default(),
+                    })
+                    .collect()
+            }
+            _ => {
+                let mut r = BagReader::open(&file)?;
+                for m in r.by_ref() {
+                    m?;
+                }
+                r.topics_of_current_file()
+                    .iter()
+                    .map(|t| (**t).clone())
+                    .collect()
+            }
+        };
+        infos.retain(|t| !out.iter().any(|o| o.name == t.name));
+        out.extend(infos);
+    }
+    Ok(out)
+}
+
 impl BagReader {
     /// Opens a bag directory or a single `.mcap` file.
     pub fn open(path: &Path) -> Result<Self, BagError> {

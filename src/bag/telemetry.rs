@@ -48,28 +48,44 @@ impl TelemetryRecorder {
     ) -> Result<(), BagError> {
         for m in messages {
             let topic = format!("{}{}", self.namespace, m.topic());
-            let id = match self.topics.get(&topic) {
-                Some(id) => *id,
-                None => {
-                    let (w, qos) = (&mut self.writer, self.qos);
-                    let id = match m {
-                        TelemetryMessage::Acceleration(_) => {
-                            w.add_topic::<AccelerationBlock>(&topic, qos)
-                        }
-                        TelemetryMessage::Tacho(_) => w.add_topic::<TachoPulses>(&topic, qos),
-                        TelemetryMessage::State(_) => w.add_topic::<GearboxState>(&topic, qos),
-                    }?;
-                    self.topics.insert(topic, id);
-                    id
-                }
-            };
-            match m {
-                TelemetryMessage::Acceleration(a) => self.writer.write(id, t_ns, t_ns, a),
-                TelemetryMessage::Tacho(t) => self.writer.write(id, t_ns, t_ns, t),
-                TelemetryMessage::State(s) => self.writer.write(id, t_ns, t_ns, s),
-            }?;
+            self.write_message(&topic, t_ns, m)?;
         }
         Ok(())
+    }
+
+    /// Writes one message on the full topic name `topic` (e.g. a remapped one), logged and
+    /// published at `t_ns`; the topic is added with its first message.
+    pub fn write_message(
+        &mut self,
+        topic: &str,
+        t_ns: u64,
+        m: &TelemetryMessage,
+    ) -> Result<(), BagError> {
+        let id = match self.topics.get(topic) {
+            Some(id) => *id,
+            None => {
+                let (w, qos) = (&mut self.writer, self.qos);
+                let id = match m {
+                    TelemetryMessage::Acceleration(_) => {
+                        w.add_topic::<AccelerationBlock>(topic, qos)
+                    }
+                    TelemetryMessage::Tacho(_) => w.add_topic::<TachoPulses>(topic, qos),
+                    TelemetryMessage::State(_) => w.add_topic::<GearboxState>(topic, qos),
+                }?;
+                self.topics.insert(topic.to_string(), id);
+                id
+            }
+        };
+        match m {
+            TelemetryMessage::Acceleration(a) => self.writer.write(id, t_ns, t_ns, a),
+            TelemetryMessage::Tacho(t) => self.writer.write(id, t_ns, t_ns, t),
+            TelemetryMessage::State(s) => self.writer.write(id, t_ns, t_ns, s),
+        }
+    }
+
+    /// The bag directory.
+    pub fn dir(&self) -> &Path {
+        self.writer.dir()
     }
 
     /// Finishes the bag (summary, metadata.yaml).

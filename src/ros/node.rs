@@ -32,8 +32,11 @@ use crate::simulation::{Telemetry, TelemetryMessage};
 /// The default node name.
 pub const NODE_NAME: &str = crate::config::NODE_NAME;
 
-/// Blocks the simulation may run ahead of the wall clock (the publish queue), 40 ms at defaults.
-pub const QUEUE_BLOCKS: usize = 4;
+/// Blocks the simulation may run ahead of the wall clock (the publish queue), 160 ms at
+/// defaults: it absorbs the moments another process takes the core (the simulation runs
+/// ~1.5× real time on one core at defaults); a parameter change takes effect at most this
+/// much simulated time later.
+pub const QUEUE_BLOCKS: usize = 16;
 
 /// Time from start to the first block's deadline, s: room for the first blocks to be computed.
 const START_LEAD_S: f64 = 0.1;
@@ -457,6 +460,13 @@ fn publish_loop(
 
 /// The mesh-table builder thread: (params, wear) in, tables out.
 fn build_loop(requests: Receiver<(Params, f64)>, built: Sender<(MeshTables, f64)>) {
+    // Lowest CPU priority: the tables are built in the simulation's spare time, never in its.
+    #[cfg(target_os = "linux")]
+    // SAFETY: setpriority on this thread's own id; no memory is touched.
+    unsafe {
+        let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
+        libc::setpriority(libc::PRIO_PROCESS, tid, 19);
+    }
     for (params, wear) in requests {
         let tables = MeshModel::new(&params).tables_for_wear(wear);
         if built.send((tables, wear)).is_err() {

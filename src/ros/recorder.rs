@@ -1,15 +1,14 @@
 //! Recording while running: a thread that writes what the node published into a rosbag2
 //! (MCAP) bag. A failing disk stops the recording (reported on /diagnostics), never the node.
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Receiver, Sender};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
-use crate::bag::writer::{BagOptions, BagWriter, Compression, QosProfile, TopicId};
+use crate::bag::telemetry::TelemetryRecorder;
+use crate::bag::writer::{BagOptions, Compression, QosProfile};
 use crate::config::{NodeParams, RecordCompression};
-use crate::msgs::{AccelerationBlock, GearboxState, TachoPulses};
 use crate::simulation::TelemetryMessage;
 
 /// What the recorder thread is asked to do.
@@ -56,11 +55,6 @@ pub fn bag_name(dir: &Path) -> PathBuf {
     path
 }
 
-struct Open {
-    bag: BagWriter,
-    topics: BTreeMap<String, TopicId>,
-}
-
 impl Recorder {
     /// Starts the thread. `qos` is the QoS the topics were offered with.
     pub fn spawn(settings: NodeParams, qos: QosProfile) -> std::io::Result<Self> {
@@ -104,16 +98,16 @@ fn recorder_loop(
     settings: NodeParams,
     qos: QosProfile,
 ) {
-    let mut open: Option<Open> = None;
+    let mut open: Option<TelemetryRecorder> = None;
     let set = |f: &dyn Fn(&mut RecordState)| {
         if let Ok(mut s) = state.lock() {
             f(&mut s);
         }
     };
-    let finish = |open: &mut Option<Open>| {
+    let finish = |open: &mut Option<TelemetryRecorder>| {
         if let Some(o) = open.take() {
-            let dir = o.bag.dir().to_path_buf();
-            match o.bag.finish() {
+            let dir = o.dir().to_path_buf();
+            match o.finish() {
                 Ok(_) => set(&|s| {
                     s.finished.push(dir.clone());
                     s.current = None;
@@ -145,7 +139,10 @@ fn recorder_loop(
                     .map_err(|e| {
                         format!("{}: cannot create the record directory: {e}", dir.display())
                     })
-                    .and_then(|_| BagWriter::create(&path, options).map_err(|e| e.to_string()));
+                    .and_then(|_| {
+                        TelemetryRecorder::create(&path, options, "/", qos)
+                            .map_err(|e| e.to_string())
+                    });
                 match made {
                     Ok(bag) => {
                         set(&|s| {
@@ -153,10 +150,7 @@ fn recorder_loop(
                             s.messages = 0;
                             s.error = None;
                         });
-                        open = Some(Open {
-                            bag,
-                            topics: BTreeMap::new(),
-                        });
+                        open = Some(bag);
                     }
                     Err(e) => set(&|s| s.error = Some(e.clone())),
                 }
@@ -167,10 +161,10 @@ fn recorder_loop(
                 let mut written = 0;
                 let mut failure = None;
                 for (topic, m) in &messages {
-                    match write_one(o, topic, m, log_ns, qos) {
+                    match o.write_message(topic, log_ns, m) {
                         Ok(()) => written += 1,
                         Err(e) => {
-                            failure = Some(e);
+                            failure = Some(e.to_string());
                             break;
                         }
                     }
@@ -179,7 +173,7 @@ fn recorder_loop(
                 if let Some(e) = failure {
                     // A full disk or a vanished directory: keep what was written readable,
                     // stop recording, tell diagnostics; the node goes on.
-                    let dir = o.bag.dir().display().to_string();
+                    let dir = o.dir().display().to_string();
                     finish(&mut open);
                     set(&|s| s.error = Some(format!("{dir}: recording stopped: {e}")));
                 }
@@ -187,34 +181,4 @@ fn recorder_loop(
         }
     }
     finish(&mut open);
-}
-
-fn write_one(
-    o: &mut Open,
-    topic: &str,
-    m: &TelemetryMessage,
-    log_ns: u64,
-    qos: QosProfile,
-) -> Result<(), String> {
-    let id = match o.topics.get(topic) {
-        Some(id) => *id,
-        None => {
-            let id = match m {
-                TelemetryMessage::Acceleration(_) => {
-                    o.bag.add_topic::<AccelerationBlock>(topic, qos)
-                }
-                TelemetryMessage::Tacho(_) => o.bag.add_topic::<TachoPulses>(topic, qos),
-                TelemetryMessage::State(_) => o.bag.add_topic::<GearboxState>(topic, qos),
-            }
-            .map_err(|e| e.to_string())?;
-            o.topics.insert(topic.to_string(), id);
-            id
-        }
-    };
-    match m {
-        TelemetryMessage::Acceleration(a) => o.bag.write(id, log_ns, log_ns, a),
-        TelemetryMessage::Tacho(t) => o.bag.write(id, log_ns, log_ns, t),
-        TelemetryMessage::State(s) => o.bag.write(id, log_ns, log_ns, s),
-    }
-    .map_err(|e| e.to_string())
 }

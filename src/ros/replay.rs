@@ -130,22 +130,15 @@ pub fn replay(
 ) -> Result<ReplayReport, ReplayError> {
     let name = bag.display().to_string();
     let bag_err = |e: crate::bag::BagError| ReplayError::Bag(format!("{name}: {e}"));
-    // Check the topic filter against the bag before going on the network.
-    {
-        let reader = BagReader::open(bag).map_err(bag_err)?;
-        let known: Vec<String> = reader
-            .topics_of_current_file()
-            .iter()
-            .map(|t| t.name.clone())
-            .collect();
-        for t in &options.topics {
-            if !known.contains(t) {
-                return Err(ReplayError::UnknownTopic {
-                    bag: name.clone(),
-                    topic: t.clone(),
-                    known: known.join(", "),
-                });
-            }
+    let topics = crate::bag::reader::topics(bag).map_err(bag_err)?;
+    let known: Vec<String> = topics.iter().map(|t| t.name.clone()).collect();
+    for t in &options.topics {
+        if !known.contains(t) {
+            return Err(ReplayError::UnknownTopic {
+                bag: name.clone(),
+                topic: t.clone(),
+                known: known.join(", "),
+            });
         }
     }
     let mut builder = rustdds::DomainParticipantBuilder::new(env.domain_id);
@@ -159,6 +152,29 @@ pub fn replay(
         .create_publisher(&QosPolicies::qos_none())
         .map_err(|e| ReplayError::Ros(format!("{e:?}")))?;
     let mut writers: BTreeMap<String, DataWriter<RawCdr, RawCdrAdapter>> = BTreeMap::new();
+    let make_writer = |topic: &str, type_name: &str, qos_yaml: &str| {
+        let qos = qos_from_yaml(qos_yaml);
+        let dds_topic = participant
+            .create_topic(
+                format!("rt{topic}"),
+                dds_type_name(type_name),
+                &qos,
+                TopicKind::NoKey,
+            )
+            .map_err(|e| ReplayError::Ros(format!("{topic}: {e:?}")))?;
+        publisher
+            .create_datawriter_no_key::<RawCdr, RawCdrAdapter>(&dds_topic, Some(qos))
+            .map_err(|e| ReplayError::Ros(format!("{topic}: {e:?}")))
+    };
+    // Writers first, so subscribers match during the start delay and miss nothing.
+    for t in &topics {
+        if options.topics.is_empty() || options.topics.contains(&t.name) {
+            writers.insert(
+                t.name.clone(),
+                make_writer(&t.name, &t.type_name, &t.qos_yaml)?,
+            );
+        }
+    }
     let mut report = ReplayReport::default();
     let started_at = Instant::now() + Duration::from_secs_f64(options.start_delay.max(0.0));
     let mut first_log: Option<u64> = None;
@@ -176,18 +192,7 @@ pub fn replay(
                 continue;
             }
             if !writers.contains_key(topic) {
-                let qos = qos_from_yaml(&m.topic.qos_yaml);
-                let dds_topic = participant
-                    .create_topic(
-                        format!("rt{topic}"),
-                        dds_type_name(&m.topic.type_name),
-                        &qos,
-                        TopicKind::NoKey,
-                    )
-                    .map_err(|e| ReplayError::Ros(format!("{topic}: {e:?}")))?;
-                let w = publisher
-                    .create_datawriter_no_key::<RawCdr, RawCdrAdapter>(&dds_topic, Some(qos))
-                    .map_err(|e| ReplayError::Ros(format!("{topic}: {e:?}")))?;
+                let w = make_writer(topic, &m.topic.type_name, &m.topic.qos_yaml)?;
                 writers.insert(topic.clone(), w);
             }
             let l0 = *first_log.get_or_insert(m.log_time_ns);

@@ -1,0 +1,739 @@
+//! The ROS 2 node against a real DDS peer: Eclipse Cyclone DDS (PyPI `cyclonedds`, pinned in
+//! tests/interop/requirements.txt) driven by tests/interop/ros_peer.py, which plays a ROS 2
+//! subscriber, `ros2 param` in both request mappings (rmw_fastrtps_cpp's "Enhanced" and
+//! rmw_cyclonedds_cpp's 16-byte header) and `ros2 node list`. All traffic stays on loopback
+//! (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST for the node, a loopback-only CYCLONEDDS_URI for
+//! the peer), each test on its own ROS domain. The tests run one at a time: a real-time node
+//! needs its core.
+//!
+//! Under CI (CI=true) a missing peer fails the test; elsewhere it is skipped loudly.
+
+mod common;
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// The python with cyclonedds and numpy (GEARBOX_SIM_PYTHON or .venv-interop).
+fn peer_python() -> Option<PathBuf> {
+    let py = std::env::var_os("GEARBOX_SIM_PYTHON")
+        .map(PathBuf::from)
+        .or_else(|| {
+            let venv = Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv-interop/bin/python");
+            venv.is_file().then_some(venv)
+        })
+        .filter(|py| {
+            Command::new(py)
+                .args(["-c", "import cyclonedds, numpy, mcap_ros2"])
+                .status()
+                .is_ok_and(|s| s.success())
+        });
+    if py.is_none() {
+        let msg = "python peer (cyclonedds, numpy) not found: set GEARBOX_SIM_PYTHON or run \
+                   `python3 -m venv .venv-interop && .venv-interop/bin/pip install -r \
+                   tests/interop/requirements.txt`";
+        if std::env::var("CI").is_ok_and(|v| v == "true") {
+            panic!("{msg}");
+        }
+        eprintln!("\n!!!!!!!! SKIPPING the Cyclone DDS interop test: {msg} !!!!!!!!\n");
+    }
+    py
+}
+
+fn peer_script() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/interop/ros_peer.py")
+}
+
+/// A running node; killed on drop if still running.
+struct NodeProc {
+    child: Child,
+    stderr_path: PathBuf,
+}
+
+impl NodeProc {
+    fn start(domain: u16, args: &[&str], extra_env: &[(&str, &str)]) -> Self {
+        let stderr_path = common::tmp(&format!("node-{domain}-{}.err", rand_suffix()));
+        let stderr = std::fs::File::create(&stderr_path).unwrap();
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_gearbox-sim"));
+        cmd.args(args)
+            .env("ROS_DOMAIN_ID", domain.to_string())
+            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+            .env_remove("RMW_IMPLEMENTATION")
+            .stdout(Stdio::null())
+            .stderr(stderr);
+        for (k, v) in extra_env {
+            cmd.env(k, v);
+        }
+        let child = cmd.spawn().expect("the node starts");
+        let node = Self { child, stderr_path };
+        node.wait_for_log("on ROS domain", Duration::from_secs(30));
+        node
+    }
+
+    fn log(&self) -> String {
+        let mut s = String::new();
+        if let Ok(mut f) = std::fs::File::open(&self.stderr_path) {
+            let _ = f.read_to_string(&mut s);
+        }
+        s
+    }
+
+    fn wait_for_log(&self, needle: &str, timeout: Duration) {
+        let end = Instant::now() + timeout;
+        while Instant::now() < end {
+            if self.log().contains(needle) {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        panic!(
+            "node log has no `{needle}` after {timeout:?}:\n{}",
+            self.log()
+        );
+    }
+
+    fn signal(&self, sig: &str) {
+        let ok = Command::new("kill")
+            .args([&format!("-{sig}"), &self.child.id().to_string()])
+            .status()
+            .is_ok_and(|s| s.success());
+        assert!(ok, "kill -{sig}");
+    }
+
+    /// Waits for the exit (at most `timeout`): (exit code, log).
+    fn wait(mut self, timeout: Duration) -> (i32, String) {
+        let end = Instant::now() + timeout;
+        loop {
+            if let Some(status) = self.child.try_wait().unwrap() {
+                return (status.code().unwrap_or(-1), self.log());
+            }
+            if Instant::now() > end {
+                let _ = self.child.kill();
+                panic!("the node did not stop within {timeout:?}:\n{}", self.log());
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+}
+
+impl Drop for NodeProc {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn rand_suffix() -> u128 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos()
+}
+
+/// Runs the peer: (exit code, its JSON).
+fn peer(py: &Path, domain: u16, args: &[&str]) -> (i32, Value) {
+    let out = Command::new(py)
+        .arg(peer_script())
+        .args(args)
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env_remove("CYCLONEDDS_URI")
+        .output()
+        .expect("the peer runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let json: Value = serde_json::from_str(stdout.trim()).unwrap_or_else(|e| {
+        panic!(
+            "peer {args:?} printed no JSON ({e}):\n{stdout}\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    });
+    (out.status.code().unwrap_or(-1), json)
+}
+
+/// Starts the peer in the background (for listening while something else happens).
+fn peer_spawn(py: &Path, domain: u16, args: &[&str]) -> std::thread::JoinHandle<(i32, Value)> {
+    let (py, args): (PathBuf, Vec<String>) = (
+        py.to_path_buf(),
+        args.iter().map(|s| s.to_string()).collect(),
+    );
+    std::thread::spawn(move || {
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        peer(&py, domain, &a)
+    })
+}
+
+fn params(py: &Path, domain: u16, mapping: &str, op_args: &[&str]) -> Value {
+    let mut args = vec![
+        "params",
+        "--node",
+        "/gearbox_sim",
+        "--mapping",
+        mapping,
+        "--timeout",
+        "15",
+    ];
+    args.extend_from_slice(op_args);
+    let (code, v) = peer(py, domain, &args);
+    assert_eq!(code, 0, "params {op_args:?} ({mapping}): {v}");
+    v
+}
+
+const ACCEL: &str = "accel/bearing1_radial,accel/bearing2_radial,accel/bearing3_radial,accel/bearing4_radial,accel/bearing1_axial";
+
+fn read_report(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).expect("report written")).unwrap()
+}
+
+/// Every accelerometer topic for 10 s, by a reliable and a best-effort Cyclone reader at
+/// once: the block rate (100 Hz = 51 200 / 512), no gap in first_sample_index, every sample
+/// decoded finite; and the reliable reader's samples equal the node's own recording of what
+/// it published (checked by tests/interop/check_node_samples.py with mcap-ros2-support).
+#[test]
+fn accel_topics_stream_gap_free_to_reliable_and_best_effort_readers() {
+    let Some(py) = peer_python() else { return };
+    let _one = serial();
+    let domain = 111;
+    let rec_dir = common::tmp("node-rec-stream");
+    let _ = std::fs::remove_dir_all(&rec_dir);
+    let report = common::tmp("node-stream-report.json");
+    let node = NodeProc::start(
+        domain,
+        &[
+            "run",
+            "--duration",
+            "16",
+            "--report-json",
+            report.to_str().unwrap(),
+            "--ros-args",
+            "-p",
+            "record:=true",
+            "-p",
+            &format!("record_dir:={}", rec_dir.display()),
+        ],
+        &[],
+    );
+    let npz = common::tmp("node-stream.npz");
+    let reliable = peer_spawn(
+        &py,
+        domain,
+        &[
+            "subscribe",
+            "--ns",
+            "/",
+            "--topics",
+            ACCEL,
+            "--duration",
+            "10",
+            "--reliability",
+            "reliable",
+            "--samples-out",
+            npz.to_str().unwrap(),
+        ],
+    );
+    let (code_be, be) = peer(
+        &py,
+        domain,
+        &[
+            "subscribe",
+            "--ns",
+            "/",
+            "--topics",
+            ACCEL,
+            "--duration",
+            "10",
+            "--reliability",
+            "best_effort",
+        ],
+    );
+    let (code_r, rel) = reliable.join().unwrap();
+    let (code, log) = node.wait(Duration::from_secs(40));
+    assert_eq!(code, 0, "{log}");
+    eprintln!("node: {}", read_report(&report));
+    assert_eq!(code_r, 0, "{rel}");
+    assert_eq!(code_be, 0, "{be}");
+    for (name, v) in [("reliable", &rel), ("best_effort", &be)] {
+        for topic in ACCEL.split(',') {
+            let t = &v["topics"][topic];
+            let count = t["count"].as_u64().unwrap();
+            // 10 s at 100 blocks/s; a few blocks of slack for the reader's start and stop.
+            assert!(count >= 980, "{name} {topic}: {count} blocks in 10 s: {t}");
+            // Arrival rate over the listening window; a reliable reader that matches while the
+            // node runs gets its first blocks together, so allow 3 %.
+            let rate = t["rate_hz"].as_f64().unwrap();
+            assert!((rate - 100.0).abs() < 3.0, "{name} {topic}: {rate} Hz");
+            assert_eq!(t["gaps"], 0, "{name} {topic}: {t}");
+            assert_eq!(t["missing_samples"], 0, "{name} {topic}: {t}");
+            assert_eq!(t["decode_ok"], true, "{name} {topic}");
+            assert_eq!(t["nonfinite_blocks"], 0, "{name} {topic}");
+            assert_eq!(t["samples_per_block"], serde_json::json!([512]));
+            assert_eq!(t["sample_rate"], serde_json::json!([51200.0]));
+            assert_eq!(t["units"], serde_json::json!(["m/s^2"]));
+            let p99 = t["latency_ms"]["p99"].as_f64().unwrap();
+            eprintln!(
+                "{name} {topic}: latency p50 {} ms, p99 {p99} ms",
+                t["latency_ms"]["p50"]
+            );
+        }
+    }
+    let r = read_report(&report);
+    let bags = r["bags"].as_array().unwrap();
+    assert_eq!(bags.len(), 1, "{r}");
+    let out = Command::new(&py)
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/interop/check_node_samples.py"))
+        .args([npz.to_str().unwrap(), bags[0].as_str().unwrap()])
+        .output()
+        .unwrap();
+    let check: Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!("{e}: {}", String::from_utf8_lossy(&out.stderr));
+    });
+    assert_eq!(check["ok"], true, "{check}");
+    // Every received block is in the recording, with the same samples bit for bit.
+    assert!(
+        check["compared_blocks"].as_u64().unwrap() >= 5 * 980,
+        "{check}"
+    );
+    assert_eq!(check["mismatched_blocks"], 0, "{check}");
+    assert_eq!(check["missing_in_bag"], 0, "{check}");
+}
+
+/// SetParameters in the request mapping of each ROS 2 middleware (`--rmw fastdds` speaks
+/// rmw_fastrtps_cpp's, `--rmw cyclone` rmw_cyclonedds_cpp's): speed_rpm changes, the state
+/// topic and the accelerometer spectrum's mesh line follow (z₁ n / 60 = 1200 Hz at 3000 r/min);
+/// bad values are refused with their reason; get, list, describe and types answer; the node
+/// is in ros_discovery_info.
+#[test]
+fn parameters_work_in_both_service_mappings() {
+    let Some(py) = peer_python() else { return };
+    let _one = serial();
+    for (domain, rmw, mapping) in [(112, "fastdds", "enhanced"), (113, "cyclone", "cyclone")] {
+        let node = NodeProc::start(
+            domain,
+            &[
+                "run",
+                "--rmw",
+                rmw,
+                "--ros-args",
+                "-p",
+                "speed_ramp_rpm_per_s:=100000.0",
+            ],
+            &[],
+        );
+        let (code, d) = peer(
+            &py,
+            domain,
+            &["discovery", "--duration", "3", "--expect", "/gearbox_sim"],
+        );
+        assert_eq!(code, 0, "{d}");
+
+        let v = params(
+            &py,
+            domain,
+            mapping,
+            &["get", "speed_rpm", "pinion_teeth", "nonexistent"],
+        );
+        assert_eq!(v["values"][0]["type"], "double", "{v}");
+        assert_eq!(v["values"][0]["value"], 5818.0);
+        assert_eq!(v["values"][1]["value"], 24);
+        assert_eq!(v["values"][2]["type"], "not_set", "{v}");
+
+        let v = params(&py, domain, mapping, &["list"]);
+        let names: Vec<&str> = v["names"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(Value::as_str)
+            .collect();
+        for n in [
+            "speed_rpm",
+            "wear_cycles",
+            "load_torque_nm",
+            "wear_rate",
+            "speed_ramp_rpm_per_s",
+            "sensors.bearing1_radial.noise_density_ug_per_sqrt_hz",
+            "use_sim_time",
+        ] {
+            assert!(names.contains(&n), "{n} not listed ({mapping})");
+        }
+
+        let v = params(
+            &py,
+            domain,
+            mapping,
+            &["describe", "speed_rpm", "pinion_teeth"],
+        );
+        let d0 = &v["descriptors"][0];
+        assert_eq!(d0["read_only"], false, "{v}");
+        assert!(d0["description"].as_str().unwrap().contains("r/min"), "{v}");
+        assert_eq!(d0["floating_point_range"][0]["from_value"], 1.0, "{v}");
+        assert_eq!(d0["floating_point_range"][0]["to_value"], 100000.0, "{v}");
+        assert_eq!(v["descriptors"][1]["read_only"], true, "{v}");
+
+        let v = params(&py, domain, mapping, &["types", "speed_rpm", "record"]);
+        assert_eq!(v["types"][0]["type"], "double", "{v}");
+        assert_eq!(v["types"][1]["type"], "bool", "{v}");
+
+        // Refused, with the reason, and nothing changes.
+        let v = params(
+            &py,
+            domain,
+            mapping,
+            &[
+                "set",
+                "speed_rpm=-5.0:double",
+                "speed_rpm=fast:string",
+                "speed_rpm=nan:double",
+                "pinion_teeth=30",
+                "wear_cycles=1e99:double",
+            ],
+        );
+        let r = v["results"].as_array().unwrap();
+        assert!(r.iter().all(|x| x["successful"] == false), "{v}");
+        assert!(
+            r[0]["reason"]
+                .as_str()
+                .unwrap()
+                .contains("must be in [1, 100000]"),
+            "{v}"
+        );
+        assert!(
+            r[1]["reason"]
+                .as_str()
+                .unwrap()
+                .contains("is a double, got a string"),
+            "{v}"
+        );
+        assert!(r[2]["reason"].as_str().unwrap().contains("finite"), "{v}");
+        assert!(
+            r[3]["reason"].as_str().unwrap().contains("read-only"),
+            "{v}"
+        );
+        assert!(
+            r[4]["reason"].as_str().unwrap().contains("wear_cycles"),
+            "{v}"
+        );
+        let v = params(&py, domain, mapping, &["get", "speed_rpm"]);
+        assert_eq!(v["values"][0]["value"], 5818.0, "{v}");
+
+        // An integer for the double, as `ros2 param set /gearbox_sim speed_rpm 3000` sends it.
+        let v = params(&py, domain, mapping, &["set", "speed_rpm=3000"]);
+        assert_eq!(v["results"][0]["successful"], true, "{v}");
+        let v = params(&py, domain, mapping, &["get", "speed_rpm"]);
+        assert_eq!(v["values"][0]["value"], 3000.0, "{v}");
+        let (code, s) = peer(
+            &py,
+            domain,
+            &[
+                "subscribe",
+                "--ns",
+                "/",
+                "--topics",
+                "state,accel/bearing1_radial",
+                "--duration",
+                "3",
+                "--spectrum",
+                "--band",
+                "600:1800",
+                "--spectrum-after",
+                "1",
+            ],
+        );
+        assert_eq!(code, 0, "{s}");
+        let last = &s["topics"]["state"]["last"];
+        let rpm = last["pinion_speed_rpm"].as_f64().unwrap();
+        assert!(
+            (rpm - 3000.0).abs() < 30.0,
+            "{mapping}: state speed {rpm} r/min"
+        );
+        let fm = last["mesh_frequency_hz"].as_f64().unwrap();
+        assert!((fm - 1200.0).abs() < 1e-6, "{mapping}: state f_m {fm}");
+        let line = s["topics"]["accel/bearing1_radial"]["spectrum"]["peak_hz_interp"]
+            .as_f64()
+            .unwrap();
+        // 2 s of samples: 0.5 Hz bins; the mesh line within 2 bins of z1 n / 60.
+        assert!(
+            (line - 1200.0).abs() <= 1.0,
+            "{mapping}: strongest line {line} Hz: {s}"
+        );
+
+        node.signal("INT");
+        let (code, log) = node.wait(Duration::from_secs(15));
+        assert_eq!(code, 0, "{log}");
+        assert!(log.contains("stopped (SIGINT)"), "{log}");
+    }
+}
+
+/// A new wear level while a subscriber listens: the mesh tables are built off the real-time
+/// thread and swapped in between steps, so the stream has no gap and no deadline is missed;
+/// the state topic reports the new wear.
+#[test]
+fn wear_change_while_listening_has_no_gap_and_no_deadline_miss() {
+    let Some(py) = peer_python() else { return };
+    let _one = serial();
+    let domain = 114;
+    let report = common::tmp("node-wear-report.json");
+    let node = NodeProc::start(
+        domain,
+        &[
+            "run",
+            "--duration",
+            "14",
+            "--report-json",
+            report.to_str().unwrap(),
+        ],
+        &[],
+    );
+    let listener = peer_spawn(
+        &py,
+        domain,
+        &[
+            "subscribe",
+            "--ns",
+            "/",
+            "--topics",
+            &format!("{ACCEL},state"),
+            "--duration",
+            "9",
+            "--max-points",
+            "2000",
+        ],
+    );
+    std::thread::sleep(Duration::from_secs(4));
+    let v = params(&py, domain, "enhanced", &["set", "wear_cycles=1e8:double"]);
+    assert_eq!(v["results"][0]["successful"], true, "{v}");
+    let (code, s) = listener.join().unwrap();
+    assert_eq!(code, 0, "{s}");
+    let (code, log) = node.wait(Duration::from_secs(40));
+    assert_eq!(code, 0, "{log}");
+    for topic in ACCEL.split(',') {
+        assert_eq!(
+            s["topics"][topic]["gaps"], 0,
+            "{topic}: {}",
+            s["topics"][topic]
+        );
+        assert!(s["topics"][topic]["count"].as_u64().unwrap() >= 880);
+    }
+    let series = s["topics"]["state"]["series"].as_array().unwrap();
+    let wear: Vec<f64> = series.iter().map(|row| row[2].as_f64().unwrap()).collect();
+    assert_eq!(wear.first().copied(), Some(0.0), "{wear:?}");
+    assert_eq!(wear.last().copied(), Some(1e8), "{wear:?}");
+    let r = read_report(&report);
+    assert_eq!(r["deadline_misses"], 0, "{r}");
+    assert_eq!(r["dropped_blocks"], 0, "{r}");
+    assert_eq!(r["blocks_published"], 1400, "{r}");
+}
+
+/// `replay` of the reference bag reaches a Cyclone subscriber with the bag's message count
+/// per topic and its timing (blocks 10 ms apart: 100 Hz).
+#[test]
+fn replay_reaches_a_cyclone_subscriber_with_count_and_timing() {
+    let Some(py) = peer_python() else { return };
+    let _one = serial();
+    let domain = 115;
+    let bag = Path::new(env!("CARGO_MANIFEST_DIR")).join("bags/reference/healthy");
+    let mut counts = std::collections::BTreeMap::<String, u64>::new();
+    for m in gearbox_sim::bag::BagReader::open(&bag).unwrap() {
+        *counts.entry(m.unwrap().topic.name.clone()).or_default() += 1;
+    }
+    let topics: Vec<String> = counts
+        .keys()
+        .map(|t| t.trim_start_matches('/').to_string())
+        .collect();
+    let listener = peer_spawn(
+        &py,
+        domain,
+        &[
+            "subscribe",
+            "--ns",
+            "/",
+            "--topics",
+            &topics.join(","),
+            "--duration",
+            "6",
+            "--wait-match",
+            "20",
+        ],
+    );
+    let replay = Command::new(env!("CARGO_BIN_EXE_gearbox-sim"))
+        .args(["replay", bag.to_str().unwrap(), "--start-delay", "4"])
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .output()
+        .unwrap();
+    let log = String::from_utf8_lossy(&replay.stderr);
+    assert!(replay.status.success(), "{log}");
+    let total: u64 = counts.values().sum();
+    assert!(
+        log.contains(&format!(
+            "replayed {total} messages on {} topics",
+            counts.len()
+        )),
+        "{log}"
+    );
+    let (code, s) = listener.join().unwrap();
+    assert_eq!(code, 0, "{s}");
+    for (topic, n) in &counts {
+        let t = &s["topics"][topic.trim_start_matches('/')];
+        assert_eq!(t["count"].as_u64(), Some(*n), "{topic}: {t}");
+    }
+    // 20 blocks 10 ms apart: the arrival rate is the bag's.
+    let rate = s["topics"]["accel/bearing1_radial"]["rate_hz"]
+        .as_f64()
+        .unwrap();
+    assert!((rate - 100.0).abs() < 10.0, "replayed at {rate} Hz");
+}
+
+/// SIGINT and SIGTERM end the node cleanly with its recording finalised (metadata.yaml with
+/// the message counts the file holds); a recording directory that cannot be written stops the
+/// recording, not the node; at realtime_factor 0 the node runs as fast as it can and publishes
+/// /clock.
+#[test]
+fn signals_finalise_the_recording_and_a_bad_record_dir_never_stops_the_node() {
+    let Some(py) = peer_python() else { return };
+    let _one = serial();
+    for (i, sig) in ["INT", "TERM"].iter().enumerate() {
+        let domain = 116 + i as u16;
+        let rec = common::tmp(&format!("node-rec-{sig}"));
+        let _ = std::fs::remove_dir_all(&rec);
+        let node = NodeProc::start(
+            domain,
+            &[
+                "run",
+                "--ros-args",
+                "-p",
+                "record:=true",
+                "-p",
+                &format!("record_dir:={}", rec.display()),
+            ],
+            &[],
+        );
+        std::thread::sleep(Duration::from_secs(3));
+        node.signal(sig);
+        let (code, log) = node.wait(Duration::from_secs(15));
+        assert_eq!(code, 0, "{log}");
+        assert!(log.contains(&format!("stopped (SIG{sig})")), "{log}");
+        let bags: Vec<PathBuf> = std::fs::read_dir(&rec)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        assert_eq!(bags.len(), 1, "{bags:?}");
+        let meta =
+            std::fs::read_to_string(bags[0].join("metadata.yaml")).expect("metadata.yaml written");
+        let mut n = 0u64;
+        for m in gearbox_sim::bag::BagReader::open(&bags[0]).unwrap() {
+            m.unwrap();
+            n += 1;
+        }
+        assert!(n >= 8 * 200, "{n} messages in ~3 s");
+        assert!(meta.contains(&format!("message_count: {n}")), "{meta}");
+    }
+    // A record_dir that cannot be created: the recording fails and says so; the node runs on.
+    let report = common::tmp("node-badrec-report.json");
+    let node = NodeProc::start(
+        118,
+        &[
+            "run",
+            "--duration",
+            "2",
+            "--report-json",
+            report.to_str().unwrap(),
+            "--ros-args",
+            "-p",
+            "record:=true",
+            "-p",
+            "record_dir:=/proc/gearbox-sim-cannot-write-here",
+        ],
+        &[],
+    );
+    let (code, log) = node.wait(Duration::from_secs(30));
+    assert_eq!(code, 0, "{log}");
+    let r = read_report(&report);
+    assert_eq!(r["blocks_published"], 200, "{r}");
+    assert!(
+        r["recording_error"]
+            .as_str()
+            .unwrap()
+            .contains("/proc/gearbox-sim-cannot-write-here"),
+        "{r}"
+    );
+    // As fast as possible, with /clock.
+    let node = NodeProc::start(
+        119,
+        &[
+            "run",
+            "--duration",
+            "30",
+            "--ros-args",
+            "-p",
+            "realtime_factor:=0.0",
+        ],
+        &[],
+    );
+    let (code, c) = peer(
+        &py,
+        119,
+        &[
+            "echo",
+            "--topic",
+            "/clock",
+            "--count",
+            "20",
+            "--reliability",
+            "best_effort",
+            "--timeout",
+            "20",
+        ],
+    );
+    assert_eq!(code, 0, "{c}");
+    let stamps: Vec<f64> = c["messages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| {
+            m["clock"]["sec"].as_f64().unwrap() + 1e-9 * m["clock"]["nanosec"].as_f64().unwrap()
+        })
+        .collect();
+    assert!(stamps.windows(2).all(|w| w[1] > w[0]), "{stamps:?}");
+    node.signal("INT");
+    let (code, log) = node.wait(Duration::from_secs(15));
+    assert_eq!(code, 0, "{log}");
+}
+
+/// Bad start-up input: exit 2 with a message naming what is wrong.
+#[test]
+fn bad_node_input_is_refused_with_its_name() {
+    let (code, _, err) = common::run(&[
+        "run",
+        "--duration",
+        "1",
+        "--ros-args",
+        "-p",
+        "speed_rpm:=-3",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("speed_rpm"), "{err}");
+    let (code, _, err) = common::run(&["run", "--ros-args", "-r", "__ns:=relative"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("__ns") || err.contains("namespace"), "{err}");
+    let (code, _, err) = common::run(&["run", "--duration=-1"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--duration"), "{err}");
+    let out = Command::new(env!("CARGO_BIN_EXE_gearbox-sim"))
+        .args(["run", "--duration", "1"])
+        .env("ROS_DOMAIN_ID", "999")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("ROS_DOMAIN_ID"));
+    let (code, _, err) = common::run(&["replay", "/nonexistent/bag"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("/nonexistent/bag"), "{err}");
+}
