@@ -285,6 +285,9 @@ fn accel_topics_stream_gap_free_to_reliable_and_best_effort_readers() {
         }
     }
     let r = read_report(&report);
+    // The readers went away at 10 s; the node went on to the end of its 16 s.
+    assert_eq!(r["blocks_published"], 1600, "{r}");
+    assert_eq!(r["dropped_blocks"], 0, "{r}");
     let bags = r["bags"].as_array().unwrap();
     assert_eq!(bags.len(), 1, "{r}");
     let out = Command::new(&py)

@@ -758,6 +758,13 @@ pub fn run(settings: NodeSettings, mut log: impl FnMut(&str)) -> Result<RunRepor
                         }
                         None => {}
                     }
+                    ros2_client::rosout!(
+                        logger,
+                        ros2_client::ros2::LogLevel::Info,
+                        "parameter {} set to {:?}",
+                        name,
+                        parameters.get(name)
+                    );
                     let _ = events.publish(raw::ParameterEvent {
                         stamp: ros2_client::builtin_interfaces::Time::now(),
                         node: fqn.clone(),
