@@ -736,7 +736,7 @@ impl RawParams {
             record: self.record,
             record_dir: self.record_dir.clone(),
             record_compression,
-            record_split_size: (split_mb > 0.0).then(|| (split_mb * 1e6) as u64),
+            record_split_size: (split_mb > 0.0).then_some((split_mb * 1e6) as u64),
             record_split_duration: (split_s > 0.0).then_some(split_s),
         })
     }

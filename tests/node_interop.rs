@@ -26,28 +26,10 @@ fn serial() -> std::sync::MutexGuard<'static, ()> {
 
 /// The python with cyclonedds and numpy (GEARBOX_SIM_PYTHON or .venv-interop).
 fn peer_python() -> Option<PathBuf> {
-    let py = std::env::var_os("GEARBOX_SIM_PYTHON")
-        .map(PathBuf::from)
-        .or_else(|| {
-            let venv = Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv-interop/bin/python");
-            venv.is_file().then_some(venv)
-        })
-        .filter(|py| {
-            Command::new(py)
-                .args(["-c", "import cyclonedds, numpy, mcap_ros2"])
-                .status()
-                .is_ok_and(|s| s.success())
-        });
-    if py.is_none() {
-        let msg = "python peer (cyclonedds, numpy) not found: set GEARBOX_SIM_PYTHON or run \
-                   `python3 -m venv .venv-interop && .venv-interop/bin/pip install -r \
-                   tests/interop/requirements.txt`";
-        if std::env::var("CI").is_ok_and(|v| v == "true") {
-            panic!("{msg}");
-        }
-        eprintln!("\n!!!!!!!! SKIPPING the Cyclone DDS interop test: {msg} !!!!!!!!\n");
-    }
-    py
+    common::python_with(
+        "cyclonedds, numpy, mcap_ros2",
+        "python peer (cyclonedds, numpy, mcap-ros2-support)",
+    )
 }
 
 fn peer_script() -> PathBuf {

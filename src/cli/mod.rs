@@ -107,8 +107,8 @@ pub fn print_params(args: &ParamArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// Writes a file, naming it in the error.
-pub fn write_file(path: &std::path::Path, bytes: &[u8]) -> Result<(), CliError> {
+/// Creates the directory a file goes into, naming it in the error.
+pub fn create_parent_dir(path: &std::path::Path) -> Result<(), CliError> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| {
             CliError::Run(format!(
@@ -117,6 +117,12 @@ pub fn write_file(path: &std::path::Path, bytes: &[u8]) -> Result<(), CliError> 
             ))
         })?;
     }
+    Ok(())
+}
+
+/// Writes a file, naming it in the error.
+pub fn write_file(path: &std::path::Path, bytes: &[u8]) -> Result<(), CliError> {
+    create_parent_dir(path)?;
     std::fs::write(path, bytes)
         .map_err(|e| CliError::Run(format!("{}: cannot write: {e}", path.display())))
 }

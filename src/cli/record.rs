@@ -96,14 +96,7 @@ struct CsvSink {
 
 impl CsvSink {
     fn create(path: &Path) -> Result<Self, CliError> {
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|e| {
-                CliError::Run(format!(
-                    "{}: cannot create the directory: {e}",
-                    dir.display()
-                ))
-            })?;
-        }
+        super::create_parent_dir(path)?;
         let file = File::create(path)
             .map_err(|e| CliError::Run(format!("{}: cannot create: {e}", path.display())))?;
         Ok(Self {

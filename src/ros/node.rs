@@ -6,7 +6,7 @@
 
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender, SyncSender, TryRecvError};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender, SyncSender};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
@@ -260,6 +260,7 @@ fn sim_loop(
     stats: Arc<Stats>,
     duration: Option<f64>,
 ) {
+    set_thread_nice(REALTIME_NICE);
     let block_duration = tele.block_duration();
     let total = duration.map(|d| (d / block_duration).ceil().max(1.0) as u64);
     let mut ramp = params.node.speed_ramp;
@@ -274,9 +275,9 @@ fn sim_loop(
         .wear_bits
         .store(tables_wear.to_bits(), Ordering::Relaxed);
     while !stop.load(Ordering::Relaxed) && total.is_none_or(|n| index < n) {
-        loop {
-            match commands.try_recv() {
-                Ok(cmd) => {
+        while let Ok(cmd) = commands.try_recv() {
+            {
+                {
                     let r = match cmd {
                         SimCommand::Speed(w) => tele.simulation_mut().set_speed_target(w, ramp),
                         SimCommand::SpeedRamp(r) => {
@@ -307,7 +308,6 @@ fn sim_loop(
                         eprintln!("gearbox_sim: command refused by the model: {e}");
                     }
                 }
-                Err(TryRecvError::Empty) | Err(TryRecvError::Disconnected) => break,
             }
         }
         // New mesh tables, built off this thread, swap in between steps.
@@ -379,6 +379,7 @@ fn publish_loop(
     block_duration: f64,
     realtime_factor: f64,
 ) {
+    set_thread_nice(REALTIME_NICE);
     loop {
         let block = match blocks.recv_timeout(Duration::from_millis(50)) {
             Ok(b) => b,
@@ -458,15 +459,30 @@ fn publish_loop(
     }
 }
 
-/// The mesh-table builder thread: (params, wear) in, tables out.
-fn build_loop(requests: Receiver<(Params, f64)>, built: Sender<(MeshTables, f64)>) {
-    // Lowest CPU priority: the tables are built in the simulation's spare time, never in its.
+/// Sets this thread's nice value (Linux); raising priority (negative) needs CAP_SYS_NICE and is
+/// skipped without it. Returns whether it was applied.
+fn set_thread_nice(nice: i32) -> bool {
     #[cfg(target_os = "linux")]
     // SAFETY: setpriority on this thread's own id; no memory is touched.
     unsafe {
         let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
-        libc::setpriority(libc::PRIO_PROCESS, tid, 19);
+        libc::setpriority(libc::PRIO_PROCESS, tid, nice) == 0
     }
+    #[cfg(not(target_os = "linux"))]
+    {
+        let _ = nice;
+        false
+    }
+}
+
+/// The nice value of the real-time threads (simulation, publisher) when the process may
+/// raise it: they then keep their deadlines while other processes load the cores.
+const REALTIME_NICE: i32 = -10;
+
+/// The mesh-table builder thread: (params, wear) in, tables out.
+fn build_loop(requests: Receiver<(Params, f64)>, built: Sender<(MeshTables, f64)>) {
+    // Lowest CPU priority: the tables are built in the simulation's spare time, never in its.
+    set_thread_nice(19);
     for (params, wear) in requests {
         let tables = MeshModel::new(&params).tables_for_wear(wear);
         if built.send((tables, wear)).is_err() {

@@ -52,8 +52,11 @@ pub struct Descriptor {
     pub integer_range: Option<(i64, i64)>,
 }
 
-/// The live (read-write) parameters: name, description, range (inclusive, in the key's unit).
-const LIVE: &[(&str, &str, Option<(f64, f64)>)] = &[
+/// A live parameter: name, description, range (inclusive, in the key's unit).
+type LiveParameter = (&'static str, &'static str, Option<(f64, f64)>);
+
+/// The live (read-write) parameters.
+const LIVE: &[LiveParameter] = &[
     (
         "speed_rpm",
         "pinion speed set point, r/min; followed at speed_ramp_rpm_per_s (mesh phase stays continuous)",

@@ -188,6 +188,34 @@ fn check(
     }
 }
 
+/// The output stage's values: sensitivity, full scale, ADC bits, noise density.
+fn check_output_stage(config: &PiezoConfig) -> Result<(), SensorError> {
+    check(
+        "sensitivity",
+        config.sensitivity,
+        config.sensitivity > 0.0,
+        "must be > 0 V/(m/s²)",
+    )?;
+    check(
+        "full_scale",
+        config.full_scale,
+        config.full_scale > 0.0,
+        "must be > 0 m/s²",
+    )?;
+    check(
+        "adc_bits",
+        config.adc_bits as f64,
+        (8..=32).contains(&config.adc_bits),
+        "must be in [8, 32]",
+    )?;
+    check(
+        "noise_density",
+        config.noise_density,
+        config.noise_density >= 0.0,
+        "must be ≥ 0",
+    )
+}
+
 impl PiezoChain {
     /// A chain fed at `internal_rate` (Hz, one sample per model step) producing
     /// `internal_rate / decimation` samples per second.
@@ -197,12 +225,6 @@ impl PiezoChain {
         decimation: usize,
     ) -> Result<Self, SensorError> {
         let fs_out = internal_rate / decimation.max(1) as f64;
-        check(
-            "sensitivity",
-            config.sensitivity,
-            config.sensitivity > 0.0,
-            "must be > 0 V/(m/s²)",
-        )?;
         check(
             "resonance_frequency",
             config.resonance_frequency,
@@ -221,24 +243,7 @@ impl PiezoChain {
             config.high_pass_corner > 0.0 && config.high_pass_corner < 0.1 * fs_out,
             "must be > 0 and below a tenth of the output rate",
         )?;
-        check(
-            "full_scale",
-            config.full_scale,
-            config.full_scale > 0.0,
-            "must be > 0 m/s²",
-        )?;
-        check(
-            "adc_bits",
-            config.adc_bits as f64,
-            (8..=32).contains(&config.adc_bits),
-            "must be in [8, 32]",
-        )?;
-        check(
-            "noise_density",
-            config.noise_density,
-            config.noise_density >= 0.0,
-            "must be ≥ 0",
-        )?;
+        check_output_stage(&config)?;
         check(
             "decimation",
             decimation as f64,
@@ -305,30 +310,7 @@ impl PiezoChain {
                 });
             }
         }
-        check(
-            "sensitivity",
-            config.sensitivity,
-            config.sensitivity > 0.0,
-            "must be > 0 V/(m/s²)",
-        )?;
-        check(
-            "full_scale",
-            config.full_scale,
-            config.full_scale > 0.0,
-            "must be > 0 m/s²",
-        )?;
-        check(
-            "adc_bits",
-            config.adc_bits as f64,
-            (8..=32).contains(&config.adc_bits),
-            "must be in [8, 32]",
-        )?;
-        check(
-            "noise_density",
-            config.noise_density,
-            config.noise_density >= 0.0,
-            "must be ≥ 0",
-        )?;
+        check_output_stage(&config)?;
         self.noise_sigma = config.noise_density * (0.5 * self.output_rate).sqrt();
         self.lsb = 2.0 * config.full_scale / 2f64.powi(config.adc_bits as i32);
         self.config = config;

@@ -29,6 +29,16 @@ pub fn tmp(name: &str) -> PathBuf {
 /// missing peer panics.
 #[allow(dead_code)]
 pub fn python_peers() -> Option<PathBuf> {
+    python_with(
+        "mcap, mcap_ros2, rosbags",
+        "python peers (mcap, mcap-ros2-support, rosbags)",
+    )
+}
+
+/// The python (GEARBOX_SIM_PYTHON or `.venv-interop/`) that can `import {imports}`; None, with
+/// a loud line naming `what`, outside CI; a panic under CI (CI=true).
+#[allow(dead_code)]
+pub fn python_with(imports: &str, what: &str) -> Option<PathBuf> {
     let py = std::env::var_os("GEARBOX_SIM_PYTHON")
         .map(PathBuf::from)
         .or_else(|| {
@@ -38,18 +48,19 @@ pub fn python_peers() -> Option<PathBuf> {
         })
         .filter(|py| {
             Command::new(py)
-                .args(["-c", "import mcap, mcap_ros2, rosbags"])
+                .args(["-c", &format!("import {imports}")])
                 .status()
                 .is_ok_and(|s| s.success())
         });
     if py.is_none() {
-        let msg = "python peers (mcap, mcap-ros2-support, rosbags) not found: set \
-                   GEARBOX_SIM_PYTHON or run `python3 -m venv .venv-interop && \
-                   .venv-interop/bin/pip install -r tests/interop/requirements.txt`";
+        let msg = format!(
+            "{what} not found: set GEARBOX_SIM_PYTHON or run `python3 -m venv .venv-interop && \
+             .venv-interop/bin/pip install -r tests/interop/requirements.txt`"
+        );
         if std::env::var("CI").is_ok_and(|v| v == "true") {
             panic!("{msg}");
         }
-        eprintln!("\n!!!!!!!! SKIPPING the Python reader check: {msg} !!!!!!!!\n");
+        eprintln!("\n!!!!!!!! SKIPPING: {msg} !!!!!!!!\n");
     }
     py
 }
