@@ -276,38 +276,34 @@ fn sim_loop(
         .store(tables_wear.to_bits(), Ordering::Relaxed);
     while !stop.load(Ordering::Relaxed) && total.is_none_or(|n| index < n) {
         while let Ok(cmd) = commands.try_recv() {
-            {
-                {
-                    let r = match cmd {
-                        SimCommand::Speed(w) => tele.simulation_mut().set_speed_target(w, ramp),
-                        SimCommand::SpeedRamp(r) => {
-                            ramp = r;
-                            let target = tele.simulation().pinion_speed_target();
-                            tele.simulation_mut().set_speed_target(target, ramp)
-                        }
-                        SimCommand::LoadTorque(t) => {
-                            params.operating.load_torque = t;
-                            tele.simulation_mut().set_load_torque(t)
-                        }
-                        SimCommand::WearCycles(n) => {
-                            wear_target = n;
-                            Ok(())
-                        }
-                        SimCommand::WearRate(r) => {
-                            wear_rate = r;
-                            Ok(())
-                        }
-                        SimCommand::Sensor(name, config) => {
-                            if let Err(e) = tele.retune_sensor(&name, config) {
-                                eprintln!("gearbox_sim: {e}");
-                            }
-                            Ok(())
-                        }
-                    };
-                    if let Err(e) = r {
-                        eprintln!("gearbox_sim: command refused by the model: {e}");
-                    }
+            let r = match cmd {
+                SimCommand::Speed(w) => tele.simulation_mut().set_speed_target(w, ramp),
+                SimCommand::SpeedRamp(r) => {
+                    ramp = r;
+                    let target = tele.simulation().pinion_speed_target();
+                    tele.simulation_mut().set_speed_target(target, ramp)
                 }
+                SimCommand::LoadTorque(t) => {
+                    params.operating.load_torque = t;
+                    tele.simulation_mut().set_load_torque(t)
+                }
+                SimCommand::WearCycles(n) => {
+                    wear_target = n;
+                    Ok(())
+                }
+                SimCommand::WearRate(r) => {
+                    wear_rate = r;
+                    Ok(())
+                }
+                SimCommand::Sensor(name, config) => {
+                    if let Err(e) = tele.retune_sensor(&name, config) {
+                        eprintln!("gearbox_sim: {e}");
+                    }
+                    Ok(())
+                }
+            };
+            if let Err(e) = r {
+                eprintln!("gearbox_sim: command refused by the model: {e}");
             }
         }
         // New mesh tables, built off this thread, swap in between steps.
