@@ -54,7 +54,9 @@ fn python_or_skip() -> Option<PathBuf> {
         let msg = "python peers (mcap, mcap-ros2-support, rosbags) not found: set \
                    GEARBOX_SIM_PYTHON or run `python3 -m venv .venv-interop && \
                    .venv-interop/bin/pip install -r tests/interop/requirements.txt`";
-        if std::env::var("CI").is_ok_and(|v| v == "true") {
+        if std::env::var("CI").is_ok_and(|v| v == "true")
+            || std::env::var_os("GEARBOX_SIM_REQUIRE_PEERS").is_some()
+        {
             panic!("{msg}");
         }
         eprintln!("\n!!!!!!!! SKIPPING bag interop test: {msg} !!!!!!!!\n");

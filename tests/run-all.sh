@@ -7,10 +7,14 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-# Python peers for the bag interop test (tests/bag_interop.rs): mcap, mcap-ros2-support, rosbags.
+# Python peers, pinned in tests/interop/requirements.txt: the bag readers (mcap,
+# mcap-ros2-support, rosbags) and the ROS 2 stand-in over Eclipse Cyclone DDS (cyclonedds, numpy)
+# for tests/node_interop.rs. With them installed here, a test that cannot find them fails
+# (REQUIRE_PEERS) instead of skipping.
 echo "== python peers (.venv-interop)"
 python3 -m venv .venv-interop && .venv-interop/bin/pip install -q -r tests/interop/requirements.txt
 export GEARBOX_SIM_PYTHON="$PWD/.venv-interop/bin/python"
+export GEARBOX_SIM_REQUIRE_PEERS=1
 
 echo "== cargo test (default features)"
 cargo test --locked

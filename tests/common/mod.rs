@@ -57,7 +57,9 @@ pub fn python_with(imports: &str, what: &str) -> Option<PathBuf> {
             "{what} not found: set GEARBOX_SIM_PYTHON or run `python3 -m venv .venv-interop && \
              .venv-interop/bin/pip install -r tests/interop/requirements.txt`"
         );
-        if std::env::var("CI").is_ok_and(|v| v == "true") {
+        if std::env::var("CI").is_ok_and(|v| v == "true")
+            || std::env::var_os("GEARBOX_SIM_REQUIRE_PEERS").is_some()
+        {
             panic!("{msg}");
         }
         eprintln!("\n!!!!!!!! SKIPPING: {msg} !!!!!!!!\n");
