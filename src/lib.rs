@@ -26,6 +26,9 @@
 //! - [`study`]: the study's experiments on the model — a fixed-speed case and a sweep point
 //!   (pure; the CLI adds files, figures, threads and clocks).
 //! - `bag` (feature `bag`): rosbag2 bags (MCAP, CDR) — a thin edge over the messages.
+//! - `ros` (feature `ros`): the real-time ROS 2 node over ros2-client/rustdds — its threads,
+//!   pacing, parameters (through [`config`]'s validation), recording and replay; an edge that
+//!   nothing in the pure modules imports.
 //! - `plot` (feature `cli`): PNG figures for the command line.
 
 pub mod analysis;
