@@ -649,6 +649,50 @@ fn signals_finalise_the_recording_and_a_bad_record_dir_never_stops_the_node() {
             .contains("/proc/gearbox-sim-cannot-write-here"),
         "{r}"
     );
+    // A full disk, as a file-size limit (ulimit -f: writes past it fail with EFBIG): the
+    // recording stops with the error, what was written stays readable, the node runs on.
+    let rec = common::tmp("node-rec-full");
+    let _ = std::fs::remove_dir_all(&rec);
+    std::fs::create_dir_all(&rec).unwrap();
+    let report = common::tmp("node-full-report.json");
+    let script = format!(
+        "ulimit -f 512 && exec '{}' run --duration 4 --report-json '{}' --ros-args -p record:=true -p record_dir:={}",
+        env!("CARGO_BIN_EXE_gearbox-sim"),
+        report.display(),
+        rec.display()
+    );
+    let out = Command::new("sh")
+        .args(["-c", &script])
+        .env("ROS_DOMAIN_ID", "121")
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .output()
+        .unwrap();
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{log}");
+    let r = read_report(&report);
+    assert_eq!(r["blocks_published"], 400, "{r}");
+    assert!(
+        r["recording_error"]
+            .as_str()
+            .unwrap()
+            .contains("recording stopped"),
+        "{r}"
+    );
+    let bag = std::fs::read_dir(&rec)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    let mut n = 0;
+    for m in gearbox_sim::bag::BagReader::open(&bag).unwrap() {
+        if m.is_err() {
+            break;
+        }
+        n += 1;
+    }
+    // 512 KiB of zstd chunks hold a few hundred messages; at least one chunk must be readable.
+    assert!(n >= 8, "{n} messages readable after the disk filled");
     // As fast as possible, with /clock.
     let node = NodeProc::start(
         119,

@@ -175,7 +175,11 @@ fn recorder_loop(
                     // stop recording, tell diagnostics; the node goes on.
                     let dir = o.dir().display().to_string();
                     finish(&mut open);
-                    set(&|s| s.error = Some(format!("{dir}: recording stopped: {e}")));
+                    set(&|s| {
+                        s.error = Some(format!(
+                            "{dir}: recording stopped: {e} (what was written is readable; `gearbox-sim bag repair {dir}` completes the bag)"
+                        ))
+                    });
                 }
             }
         }
