@@ -574,6 +574,49 @@ fn replay_reaches_a_cyclone_subscriber_with_count_and_timing() {
         .as_f64()
         .unwrap();
     assert!((rate - 100.0).abs() < 10.0, "replayed at {rate} Hz");
+
+    // --rate 2, one topic: twice as fast, the other topics not sent.
+    let listener = peer_spawn(
+        &py,
+        domain,
+        &[
+            "subscribe",
+            "--ns",
+            "/",
+            "--topics",
+            "accel/bearing1_radial",
+            "--duration",
+            "5",
+            "--wait-match",
+            "20",
+        ],
+    );
+    let replay = Command::new(env!("CARGO_BIN_EXE_gearbox-sim"))
+        .args([
+            "replay",
+            bag.to_str().unwrap(),
+            "--start-delay",
+            "3",
+            "--rate",
+            "2",
+            "--topics",
+            "/accel/bearing1_radial",
+        ])
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .output()
+        .unwrap();
+    let log = String::from_utf8_lossy(&replay.stderr);
+    assert!(log.contains("replayed 20 messages on 1 topic "), "{log}");
+    let (code, s) = listener.join().unwrap();
+    assert_eq!(code, 0, "{s}");
+    let t = &s["topics"]["accel/bearing1_radial"];
+    assert_eq!(t["count"], 20, "{t}");
+    let rate = t["rate_hz"].as_f64().unwrap();
+    assert!(
+        (rate - 200.0).abs() < 20.0,
+        "replayed at {rate} Hz with --rate 2"
+    );
 }
 
 /// SIGINT and SIGTERM end the node cleanly with its recording finalised (metadata.yaml with
@@ -693,6 +736,30 @@ fn signals_finalise_the_recording_and_a_bad_record_dir_never_stops_the_node() {
     }
     // 512 KiB of zstd chunks hold a few hundred messages; at least one chunk must be readable.
     assert!(n >= 8, "{n} messages readable after the disk filled");
+    // Paced at 1.25× the wall clock: 5 s simulated in 4 s, no deadline missed.
+    let report = common::tmp("node-rtf-report.json");
+    let node = NodeProc::start(
+        122,
+        &[
+            "run",
+            "--duration",
+            "5",
+            "--report-json",
+            report.to_str().unwrap(),
+            "--ros-args",
+            "-p",
+            "realtime_factor:=1.25",
+        ],
+        &[],
+    );
+    let (code, log) = node.wait(Duration::from_secs(30));
+    assert_eq!(code, 0, "{log}");
+    let r = read_report(&report);
+    assert_eq!(r["blocks_published"], 500, "{r}");
+    assert_eq!(r["deadline_misses"], 0, "{r}");
+    let wall = r["wall_s"].as_f64().unwrap();
+    // 4 s of pacing plus the 0.1 s start lead and shutdown.
+    assert!((4.0..4.6).contains(&wall), "5 s at 1.25x took {wall} s");
     // As fast as possible, with /clock.
     let node = NodeProc::start(
         119,

@@ -62,8 +62,9 @@ pub fn run(args: &ReplayArgs, _ros: &RosArgs) -> Result<(), CliError> {
     })?;
     let total: u64 = report.published.values().sum();
     eprintln!(
-        "gearbox-sim: replayed {total} messages on {} topics ({} loop{}){}",
+        "gearbox-sim: replayed {total} messages on {} topic{} ({} loop{}){}",
         report.published.len(),
+        if report.published.len() == 1 { "" } else { "s" },
         report.loops,
         if report.loops == 1 { "" } else { "s" },
         if stop.load(Ordering::Relaxed) {
