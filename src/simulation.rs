@@ -63,6 +63,11 @@ impl TelemetryMessage {
     }
 }
 
+/// The stamp of simulated time `t` (s, ≥ 0) on a time base starting at `origin_ns`.
+fn stamp_at(origin_ns: u64, t: f64) -> Time {
+    Time::from_nanos(origin_ns + (t.max(0.0) * 1e9).round() as u64)
+}
+
 struct Channel {
     spec: SensorSpec,
     chain: PiezoChain,
@@ -166,7 +171,7 @@ impl Telemetry {
 
     /// The stamp of simulated time `t` (s).
     pub fn stamp(&self, t: f64) -> Time {
-        Time::from_nanos(self.time_origin_ns + (t.max(0.0) * 1e9).round() as u64)
+        stamp_at(self.time_origin_ns, t)
     }
 
     /// The wear level N_s of the mesh tables in use.
@@ -251,9 +256,7 @@ impl Telemetry {
             let n = samples.len() as u64;
             out.push(TelemetryMessage::Acceleration(AccelerationBlock {
                 header: Header {
-                    stamp: Time::from_nanos(
-                        self.time_origin_ns + (ch.first_time.max(0.0) * 1e9).round() as u64,
-                    ),
+                    stamp: stamp_at(self.time_origin_ns, ch.first_time),
                     frame_id: ch.spec.location.clone(),
                 },
                 sensor_id: ch.spec.name.clone(),

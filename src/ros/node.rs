@@ -126,8 +126,6 @@ struct Stats {
     sim_computed_ns: AtomicU64,
     /// Mesh-table swaps done.
     table_swaps: AtomicU64,
-    /// Wear level of the tables in use, as f64 bits.
-    wear_bits: AtomicU64,
     /// Publish lateness behind the deadline: counts per 0.1 ms bin, the last bin ≥ 100 ms.
     lateness: Mutex<Vec<u64>>,
     model_error: Mutex<Option<String>>,
@@ -271,9 +269,6 @@ fn sim_loop(
     let mut in_flight = false;
     let mut index = 0u64;
     let z1 = params.gear.z1 as f64;
-    stats
-        .wear_bits
-        .store(tables_wear.to_bits(), Ordering::Relaxed);
     while !stop.load(Ordering::Relaxed) && total.is_none_or(|n| index < n) {
         while let Ok(cmd) = commands.try_recv() {
             let r = match cmd {
@@ -313,7 +308,6 @@ fn sim_loop(
             tables_wear = wear;
             in_flight = false;
             stats.table_swaps.fetch_add(1, Ordering::Relaxed);
-            stats.wear_bits.store(wear.to_bits(), Ordering::Relaxed);
         }
         if wear_rate > 0.0 {
             let mesh_cycles = z1 * tele.simulation().pinion_speed() / (2.0 * std::f64::consts::PI)
@@ -621,6 +615,14 @@ pub fn run(settings: NodeSettings, mut log: impl FnMut(&str)) -> Result<RunRepor
     let step = tele.simulation().step_size();
     let max_speed =
         2.0 * std::f64::consts::PI / (params.gear.z1 as f64 * MIN_STEPS_PER_MESH_PERIOD * step);
+    parameters.set_speed_limit(
+        max_speed,
+        format!(
+            "above {:.0} r/min the fixed RK4 step ({:.2} us) leaves fewer than {MIN_STEPS_PER_MESH_PERIOD} steps per mesh period; raise sample_rate_hz or restart with a finer step",
+            max_speed * 60.0 / (2.0 * std::f64::consts::PI),
+            step * 1e6
+        ),
+    );
     let lead = Duration::from_secs_f64(START_LEAD_S);
     let t0 = Instant::now() + lead;
     let origin_ns = epoch_ns() + lead.as_nanos() as u64;
@@ -735,26 +737,6 @@ pub fn run(settings: NodeSettings, mut log: impl FnMut(&str)) -> Result<RunRepor
         };
         let mut last = (Instant::now(), 0u64);
         let apply = |parameters: &mut NodeParameters, name: &str, value: ParameterValue| -> raw::SetParametersResult {
-            if name == "speed_rpm" {
-                let rpm = match value {
-                    ParameterValue::Double(x) => Some(x),
-                    ParameterValue::Integer(i) => Some(i as f64),
-                    _ => None,
-                };
-                if let Some(rpm) = rpm {
-                    let w = rpm * 2.0 * std::f64::consts::PI / 60.0;
-                    if w > max_speed {
-                        return raw::SetParametersResult {
-                            successful: false,
-                            reason: format!(
-                                "speed_rpm = {rpm}: above {:.0} r/min the fixed RK4 step ({:.2} us) leaves fewer than {MIN_STEPS_PER_MESH_PERIOD} steps per mesh period; raise sample_rate_hz or restart with a finer step",
-                                max_speed * 60.0 / (2.0 * std::f64::consts::PI),
-                                step * 1e6
-                            ),
-                        };
-                    }
-                }
-            }
             match parameters.set(name, value.clone()) {
                 Ok(change) => {
                     match change {
@@ -808,7 +790,7 @@ pub fn run(settings: NodeSettings, mut log: impl FnMut(&str)) -> Result<RunRepor
                 },
                 Some(r) = atomic_s.next() => if let Ok((id, req)) = r {
                     // All or nothing: validate every one on a copy first.
-                    let mut trial = NodeParameters::new(parameters_layers(&parameters), parameters.params().clone());
+                    let mut trial = parameters.clone();
                     let mut result = raw::SetParametersResult { successful: true, reason: String::new() };
                     for p in &req.parameter {
                         let p = ros2_client::Parameter::from(p.clone());
@@ -932,10 +914,6 @@ pub fn run(settings: NodeSettings, mut log: impl FnMut(&str)) -> Result<RunRepor
         publish_lateness_p99_s: p99(&lateness),
         recording,
     })
-}
-
-fn parameters_layers(p: &NodeParameters) -> ParamLayers {
-    p.layers().clone()
 }
 
 #[cfg(test)]

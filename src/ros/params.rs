@@ -149,6 +149,17 @@ pub fn to_ros(v: &Value) -> ParameterValue {
     }
 }
 
+/// A scalar parameter value as text, for messages.
+fn type_value(v: &ParameterValue) -> String {
+    match v {
+        ParameterValue::Double(x) => x.to_string(),
+        ParameterValue::Integer(i) => i.to_string(),
+        ParameterValue::Boolean(b) => b.to_string(),
+        ParameterValue::String(s) => format!("\"{s}\""),
+        other => format!("{other:?}"),
+    }
+}
+
 /// rcl_interfaces/ParameterType of a value.
 pub fn type_of(v: &ParameterValue) -> u8 {
     raw::ParameterValue::from(v.clone()).ptype
@@ -166,11 +177,15 @@ fn type_name(t: u8) -> &'static str {
 }
 
 /// The node's parameters: current values, descriptors, and the layers they validate through.
+#[derive(Clone)]
 pub struct NodeParameters {
     layers: ParamLayers,
     params: Params,
     values: BTreeMap<String, ParameterValue>,
     descriptors: BTreeMap<String, Descriptor>,
+    /// The highest pinion speed a live set may ask for, rad/s, and why (None: no limit
+    /// beyond the params rules).
+    speed_limit: Option<(f64, String)>,
 }
 
 impl NodeParameters {
@@ -251,12 +266,14 @@ impl NodeParameters {
             params,
             values,
             descriptors,
+            speed_limit: None,
         }
     }
 
-    /// The layers the values validate through.
-    pub fn layers(&self) -> &ParamLayers {
-        &self.layers
+    /// Refuses live speed set points above `max_speed` (rad/s) with `why` (e.g. the fixed RK4
+    /// step of the running telemetry would resolve the mesh period too coarsely).
+    pub fn set_speed_limit(&mut self, max_speed: f64, why: String) {
+        self.speed_limit = Some((max_speed, why));
     }
 
     /// The validated parameters as they are now.
@@ -368,6 +385,14 @@ impl NodeParameters {
             .set_value(SET_SOURCE, name, json)
             .map_err(|e| e.to_string())?;
         let params = layers.validate().map_err(|e| e.to_string())?;
+        if let Some((max, why)) = &self.speed_limit {
+            if params.operating.pinion_speed > *max {
+                return Err(format!(
+                    "parameter `{name}` = {}: {why}",
+                    type_value(&value)
+                ));
+            }
+        }
         let change = self.change_for(name, &params);
         self.layers = layers;
         self.params = params;
@@ -397,14 +422,6 @@ impl NodeParameters {
             "record" => LiveChange::Record(p.node.record),
             _ => return None,
         })
-    }
-}
-
-/// rpm of a speed set point, for messages.
-pub fn speed_rpm_of(change: &LiveChange) -> Option<f64> {
-    match change {
-        LiveChange::Speed(w) => Some(*w * 60.0 / (2.0 * std::f64::consts::PI)),
-        _ => None,
     }
 }
 
@@ -500,6 +517,22 @@ mod tests {
         assert!(e.contains("not declared"), "{e}");
         assert_eq!(p.params(), &before);
         assert_eq!(p.get("speed_rpm"), ParameterValue::Double(3000.0));
+    }
+
+    #[test]
+    fn a_speed_limit_refuses_faster_set_points_and_changes_nothing() {
+        let mut p = node_params();
+        let max = 10_000.0 * 2.0 * std::f64::consts::PI / 60.0;
+        p.set_speed_limit(max, "too fast for the step".into());
+        let e = p
+            .set("speed_rpm", ParameterValue::Integer(20_000))
+            .unwrap_err();
+        assert!(
+            e.contains("speed_rpm") && e.contains("too fast for the step"),
+            "{e}"
+        );
+        assert_eq!(p.get("speed_rpm"), ParameterValue::Double(5818.0));
+        assert!(p.set("speed_rpm", ParameterValue::Double(9000.0)).is_ok());
     }
 
     #[test]
