@@ -78,6 +78,7 @@ pub struct RawParams {
     pub static_te_amplitude_um: f64,
     pub speed_regulation_time_constant_s: f64,
     pub steps_per_mesh_period: u32,
+    pub max_step_us: f64,
     pub sample_rate_hz: f64,
     pub block_samples: u32,
     pub tacho_pulses_per_rev: u32,
@@ -237,8 +238,12 @@ pub struct DynamicsParams {
     pub static_te_amplitude: f64,
     /// Time constant of the load's speed regulation τ_reg, s.
     pub speed_regulation_time_constant: f64,
-    /// RK4 steps per mesh period at the parameters' speed.
+    /// RK4 steps per mesh period at the parameters' speed (at least; see `max_step`).
     pub steps_per_mesh_period: u32,
+    /// Largest RK4 step h_max, s: at low speeds the steps per mesh period grow so that
+    /// h ≤ h_max (the explicit step's stability and accuracy are set by the stiffest mode,
+    /// not by the mesh period).
+    pub max_step: f64,
 }
 
 /// Standard gravity, m/s² (for g-based sensor data).
@@ -647,6 +652,7 @@ impl RawParams {
                 8,
                 100_000,
             )?,
+            max_step: 1e-6 * c.range("max_step_us", self.max_step_us, 0.01, true, 1000.0, true)?,
         };
         let telemetry = self.validate_telemetry(&c)?;
         let node = self.validate_node(&c)?;

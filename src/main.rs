@@ -36,6 +36,9 @@ enum Command {
     /// Bifurcation sweep over speed for several wear levels (parallel): bifurcation.csv,
     /// regimes.json, diagrams, Lyapunov exponents.
     Sweep(cli::sweep::SweepArgs),
+    /// Linear modes of the 24-DOF model about its loaded equilibrium: natural frequencies,
+    /// damping, mesh strain-energy share, and the speeds where f_m or its harmonics meet them.
+    Modes(cli::modes::ModesArgs),
     /// Print the effective parameters (defaults, file and overrides applied) as a ROS 2 params file.
     Params(cli::ParamArgs),
     /// Condition indicators per accelerometer of a rosbag2 bag (this tool's or one recorded
@@ -114,6 +117,7 @@ fn main() -> ExitCode {
         Some(Command::Tvms(args)) => cli::tvms::run(&args),
         Some(Command::Simulate(args)) => cli::simulate::run(&args),
         Some(Command::Sweep(args)) => cli::sweep::run(&args),
+        Some(Command::Modes(args)) => cli::modes::run(&args),
         Some(Command::Params(args)) => cli::print_params(&args),
         #[cfg(feature = "bag")]
         Some(Command::Analyze(args)) => cli::analyze::run(&args),

@@ -4,6 +4,7 @@
 pub mod bearing;
 pub mod dof;
 pub mod model;
+pub mod modes;
 pub mod rk4;
 pub mod simulator;
 

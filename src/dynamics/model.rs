@@ -200,7 +200,8 @@ pub struct GearboxModel {
     pub switches: Switches,
     /// Parameters' pinion speed, rad/s.
     pub nominal_speed: f64,
-    /// RK4 steps per mesh period at the nominal speed.
+    /// RK4 steps per mesh period at the nominal speed: `steps_per_mesh_period` of the
+    /// parameters, raised so that the step is at most their `max_step`.
     pub steps_per_mesh_period: u32,
     /// Reciprocals for the right-hand side (no division in the hot loop): bearing node
     /// masses, and per gear [1/m, 1/I_d, 1/I_p].
@@ -278,6 +279,13 @@ pub struct ModelAt<'a> {
     pub model: &'a GearboxModel,
     pub tables: &'a MeshTables,
     pub kin: StepKinematics,
+}
+
+/// Steps per mesh period: at least `min_steps`, and enough that T_m / steps ≤ `max_step`
+/// (a whole number, so Poincaré sections fall on steps).
+pub fn steps_per_mesh_period(min_steps: u32, max_step: f64, mesh_period: f64) -> u32 {
+    let needed = (mesh_period / max_step * (1.0 - 1e-12)).ceil();
+    min_steps.max(needed.min(f64::from(u32::MAX)) as u32)
 }
 
 /// Polar and diametral inertia of a solid/annular cylinder of mass m, radii r_i..r_o, length l.
@@ -399,7 +407,11 @@ impl GearboxModel {
             mesh_mass,
             switches,
             nominal_speed: params.operating.pinion_speed,
-            steps_per_mesh_period: d.steps_per_mesh_period,
+            steps_per_mesh_period: steps_per_mesh_period(
+                d.steps_per_mesh_period,
+                d.max_step,
+                2.0 * PI / (f64::from(params.gear.z1) * params.operating.pinion_speed),
+            ),
             inv_bearing_mass: bearing_mass.map(|m| 1.0 / m),
             inv_gear: gears.map(|g| [1.0 / g.mass, 1.0 / g.i_d, 1.0 / g.i_p]),
         }
@@ -414,7 +426,23 @@ impl GearboxModel {
         }
     }
 
-    /// The RK4 step at the nominal speed, T_m / steps_per_mesh_period, s.
+    /// The diagonal of the mass matrix in [`Dof::ALL`] order: kg for translations, kg·m²
+    /// for rotations (I_d for θx, θy, I_p for θz).
+    pub fn mass_diagonal(&self) -> [f64; N_DOF] {
+        let mut mass = [0.0; N_DOF];
+        for (b, &mb) in self.bearing_mass.iter().enumerate() {
+            mass[Dof::bearing_x(b)..Dof::bearing_x(b) + 3].fill(mb);
+        }
+        for (g, body) in self.gears.iter().enumerate() {
+            let o = Dof::gear_x(g);
+            mass[o..o + 3].fill(body.mass);
+            mass[o + 3..o + 5].fill(body.i_d);
+            mass[o + 5] = body.i_p;
+        }
+        mass
+    }
+
+    /// The RK4 step at the nominal speed, T_m / steps per mesh period, s.
     pub fn nominal_step(&self) -> f64 {
         2.0 * PI / (self.z1 * self.nominal_speed) / f64::from(self.steps_per_mesh_period)
     }
@@ -425,7 +453,7 @@ impl GearboxModel {
     }
 
     /// ∂x_n/∂q for the gear DOFs: (pinion [x, y, z, θx, θy, θz], wheel [...]).
-    fn mesh_gradient(&self) -> [[f64; 6]; 2] {
+    pub fn mesh_gradient(&self) -> [[f64; 6]; 2] {
         let (sa, ca, sb, cb) = (self.sin_at, self.cos_at, self.sin_bb, self.cos_bb);
         let (r1, r2) = (self.gears[0].r_base, self.gears[1].r_base);
         [

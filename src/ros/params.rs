@@ -127,6 +127,7 @@ fn unit_of(key: &str) -> &'static str {
         ("_ug_per_sqrt_hz", "µg/√Hz"),
         ("_g", "g"),
         ("_mb", "MB"),
+        ("_us", "µs"),
         ("_s", "s"),
     ];
     UNITS
