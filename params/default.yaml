@@ -41,6 +41,11 @@ gearbox_sim:
     # ---- Wear: improved Archard law (SPEC section 1) ------------------------------------------
     wear_coefficient_m2_per_n: 5.0e-18 # study value k_s
     wear_steps: 8                     # load-redistribution steps over N_s (wear changes the LSF)
+    # Torque the wear history accrued under (the Archard pressure), N m; 0 = load_torque_nm.
+    # Set it to study a gearbox worn at one torque and run at another (part load): the wear
+    # profiles then stay those of N_s cycles at this torque while the dynamics, friction and
+    # loaded TE use load_torque_nm.
+    wear_load_torque_nm: 0.0
 
     # ---- Friction: mixed lubrication (SPEC section 4) -----------------------------------------
     surface_roughness_um: 0.8         # study value R_avg (both gears)

@@ -44,6 +44,7 @@ pub struct RawParams {
     pub load_torque_nm: f64,
     pub wear_coefficient_m2_per_n: f64,
     pub wear_steps: u32,
+    pub wear_load_torque_nm: f64,
     pub surface_roughness_um: f64,
     pub lubricant_viscosity_pa_s: f64,
     pub friction_min_sliding_speed_m_per_s: f64,
@@ -162,6 +163,8 @@ pub struct WearParams {
     pub coefficient: f64,
     /// Number of load-redistribution steps over N_s.
     pub steps: u32,
+    /// Pinion torque the wear accrued under, N·m; `None`: the operating `load_torque`.
+    pub load_torque: Option<f64>,
 }
 
 /// Mixed-lubrication friction constants (SPEC section 4).
@@ -484,6 +487,17 @@ impl RawParams {
                 true,
             )?,
             steps: c.count("wear_steps", self.wear_steps, 1, 1000)?,
+            load_torque: match c.range(
+                "wear_load_torque_nm",
+                self.wear_load_torque_nm,
+                0.0,
+                true,
+                1e6,
+                true,
+            )? {
+                0.0 => None,
+                t => Some(t),
+            },
         };
         let friction = FrictionParams {
             roughness: c.range(

@@ -123,6 +123,21 @@ pub struct Record {
     pub mesh_period: f64,
     /// Simulated seconds (transient + record).
     pub simulated: f64,
+    /// How the teeth were in contact over the recorded steps.
+    pub contact: ContactStats,
+}
+
+/// Contact regime over a recording, as shares of the RK4 steps (Kahraman & Singh's
+/// no-impact / single-sided / double-sided impact classes): drive flanks in contact, teeth
+/// separated inside the backlash, back flanks in contact; and the extreme mesh forces.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct ContactStats {
+    pub drive_share: f64,
+    pub separated_share: f64,
+    pub back_share: f64,
+    /// Smallest and largest mesh force F_m, N.
+    pub min_force_n: f64,
+    pub max_force_n: f64,
 }
 
 /// Steps per mesh period of a simulation (must be whole).
@@ -160,11 +175,29 @@ pub fn record(sim: &mut Simulation, settings: &CaseSettings) -> Result<Record, S
         section: Vec::with_capacity(settings.record_periods),
         mesh_period: mesh_period(sim),
         simulated: 0.0,
+        contact: ContactStats::default(),
     };
-    for k in 0..settings.record_periods * spp {
+    let backlash = if sim.model().switches.backlash {
+        sim.model().backlash
+    } else {
+        0.0
+    };
+    let (mut drive, mut separated, mut back) = (0usize, 0usize, 0usize);
+    let (mut f_min, mut f_max) = (f64::INFINITY, f64::NEG_INFINITY);
+    let total = settings.record_periods * spp;
+    for k in 0..total {
         let (on_section, on_sample) = (k % spp == 0, k % dec == 0);
-        if on_section || on_sample {
+        {
             let m = sim.mesh_state();
+            if m.k_engaged == 0.0 {
+                separated += 1;
+            } else if m.x_n > backlash {
+                drive += 1;
+            } else {
+                back += 1;
+            }
+            f_min = f_min.min(m.force);
+            f_max = f_max.max(m.force);
             if on_section {
                 r.section.push([m.x_n, m.v_n]);
             }
@@ -177,6 +210,14 @@ pub fn record(sim: &mut Simulation, settings: &CaseSettings) -> Result<Record, S
         }
         sim.step()?;
     }
+    let share = |n: usize| n as f64 / total.max(1) as f64;
+    r.contact = ContactStats {
+        drive_share: share(drive),
+        separated_share: share(separated),
+        back_share: share(back),
+        min_force_n: f_min,
+        max_force_n: f_max,
+    };
     r.simulated = sim.time();
     Ok(r)
 }
@@ -361,6 +402,8 @@ pub struct SweepPointResult {
     pub period: Option<usize>,
     pub lyapunov_exponent_per_s: Option<f64>,
     pub peak_to_peak_displacement_m: f64,
+    /// Contact regime over the recorded periods.
+    pub contact: ContactStats,
     /// Poincaré x_n values, m (the bifurcation diagram's points).
     pub section_x_n: Vec<f64>,
 }
@@ -393,6 +436,7 @@ pub fn sweep_point(
         period: a.classification.motion.period(),
         lyapunov_exponent_per_s: lambda,
         peak_to_peak_displacement_m: a.peak_to_peak_displacement_m,
+        contact: rec.contact,
         section_x_n: rec.section.iter().map(|p| p[0]).collect(),
     })
 }

@@ -152,3 +152,38 @@ fn worn_pairs_lose_load_and_the_table_wraps_with_the_pairs_renumbered() {
         assert!(c.loaded_te[row] >= c.e_wear[row] + f_n / c.k_m[row] * (1.0 - 1e-12));
     }
 }
+
+#[test]
+fn wear_history_torque_decouples_the_wear_from_the_operating_load() {
+    // Reference: the Archard law (SPEC §1) takes the contact pressure of the load the wear
+    // accrued under. With wear_load_torque_nm = 198, a run at 100 N·m has exactly the wear
+    // profiles of N_s cycles at 198 N·m (bit for bit), while without it the wear is that of
+    // the lighter load: h_w ∝ p a_H ∝ F, so about half the depth.
+    let rated = MeshModel::new(&load(None, &["load_torque_nm=198".into()]).unwrap());
+    let part_worn_rated = MeshModel::new(
+        &load(
+            None,
+            &[
+                "load_torque_nm=100".into(),
+                "wear_load_torque_nm=198".into(),
+            ],
+        )
+        .unwrap(),
+    );
+    let part = MeshModel::new(&load(None, &["load_torque_nm=100".into()]).unwrap());
+    let w_rated = rated.wear_after(1e8);
+    assert_eq!(w_rated.pinion, part_worn_rated.wear_after(1e8).pinion);
+    assert_eq!(w_rated.wheel, part_worn_rated.wear_after(1e8).wheel);
+    let max = |v: &[f64]| v.iter().copied().fold(0.0_f64, f64::max);
+    let ratio = max(&part.wear_after(1e8).pinion) / max(&w_rated.pinion);
+    assert!(
+        (0.4..0.6).contains(&ratio),
+        "wear at 100 N·m / at 198 N·m = {ratio}"
+    );
+    // The operating load still sets the loaded TE: the same gaps closed by half the force.
+    let te = |m: &MeshModel| {
+        let t = m.tables(&w_rated);
+        t.loaded_te.iter().copied().fold(0.0_f64, f64::max)
+    };
+    assert!(te(&part_worn_rated) < te(&rated));
+}

@@ -79,6 +79,9 @@ struct Summary {
     recorded_s: f64,
     mean_mesh_force_n: f64,
     static_mesh_force_n: f64,
+    /// Shares of the recorded steps with the drive flanks in contact, the teeth separated
+    /// (inside the backlash) and the back flanks in contact; extreme mesh forces.
+    contact: gearbox_sim::study::ContactStats,
     classification: gearbox_sim::analysis::classify::Classification,
     sidebands: Option<gearbox_sim::analysis::spectrum::SidebandReport>,
 }
@@ -148,6 +151,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         transient_s: settings.transient_periods as f64 * rec.mesh_period,
         recorded_s: settings.record_periods as f64 * rec.mesh_period,
         mean_mesh_force_n: rec.force.iter().sum::<f64>() / rec.force.len() as f64,
+        contact: rec.contact,
         static_mesh_force_n: sim.model().static_mesh_force(),
         classification: a.classification.clone(),
         sidebands: a.sidebands.clone(),

@@ -82,6 +82,9 @@ struct PointOut {
     period: Option<usize>,
     lyapunov_exponent_per_s: Option<f64>,
     peak_to_peak_displacement_m: f64,
+    /// Share of the recorded steps with the teeth separated (inside the backlash) or in
+    /// back-flank contact: 0 = no impacts.
+    contact_loss_share: f64,
 }
 
 #[derive(Debug, Serialize)]
@@ -191,6 +194,7 @@ pub fn run(args: &SweepArgs) -> Result<(), CliError> {
                     period: p.period,
                     lyapunov_exponent_per_s: p.lyapunov_exponent_per_s,
                     peak_to_peak_displacement_m: p.peak_to_peak_displacement_m,
+                    contact_loss_share: p.contact.separated_share + p.contact.back_share,
                 })
                 .collect(),
             ranges: ranges

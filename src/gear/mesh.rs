@@ -310,6 +310,16 @@ impl MeshModel {
             / (self.geo.pinion.r_base * self.geo.base_helix_angle.cos())
     }
 
+    /// Normal load the wear accrued under (`wear_load_torque_nm`, else the operating
+    /// torque), N.
+    pub fn wear_normal_load(&self) -> f64 {
+        self.params
+            .wear
+            .load_torque
+            .unwrap_or(self.params.operating.load_torque)
+            / (self.geo.pinion.r_base * self.geo.base_helix_angle.cos())
+    }
+
     /// A healthy wear state.
     pub fn healthy(&self) -> WearState {
         let n = self.disc.slices * self.disc.profile_points;
@@ -407,7 +417,7 @@ impl MeshModel {
         }
         let lsf = k / self.mesh_stiffness(ks, psi);
         let length = count * self.slice_width / self.geo.base_helix_angle.cos();
-        lsf * self.normal_load() / length
+        lsf * self.wear_normal_load() / length
     }
 
     /// Wear state after N_s = `cycles`, from healthy, in `wear_steps` load-redistribution steps.
