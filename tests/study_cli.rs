@@ -160,3 +160,47 @@ fn simulate_and_sweep_refuse_bad_input_with_status_2() {
         assert!(!err.contains("panicked"), "{err}");
     }
 }
+
+#[test]
+fn modes_prints_every_mode_with_its_energy_shares() {
+    // The command's promises (README "Command line"); the values themselves are held against
+    // the model's free vibration in tests/modes.rs.
+    let (code, out, err) = run(&["modes", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let modes = v["modes"].as_array().unwrap();
+    assert_eq!(modes.len(), 24);
+    let f: Vec<f64> = modes
+        .iter()
+        .map(|m| m["frequency_hz"].as_f64().unwrap())
+        .collect();
+    assert!(f.windows(2).all(|w| w[0] <= w[1]), "ascending: {f:?}");
+    assert!((v["mesh_frequency_hz"].as_f64().unwrap() - 2327.2).abs() < 0.01);
+    // ω_max h of the default step is inside RK4's stability region.
+    let wh = v["highest_omega_h"].as_f64().unwrap();
+    assert!(wh > 0.0 && wh < 2.78, "{wh}");
+    let mesh = modes
+        .iter()
+        .max_by(|a, b| {
+            a["mesh_energy_share"]
+                .as_f64()
+                .unwrap()
+                .total_cmp(&b["mesh_energy_share"].as_f64().unwrap())
+        })
+        .unwrap();
+    // Its resonance speeds are f_n · 60 / (k z₁).
+    let fm = mesh["frequency_hz"].as_f64().unwrap();
+    let r4 = mesh["resonance_rpm"]["harmonic_4"].as_f64().unwrap();
+    assert!((r4 - fm * 60.0 / 96.0).abs() < 1e-6 * r4, "{r4} vs {fm}");
+    let (code, table, err) = run(&["modes", "--wear-cycles", "1e8"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(table.lines().count(), 2 + 24, "{table}");
+    for args in [
+        vec!["modes", "--mesh-share", "2"],
+        vec!["modes", "--wear-cycles", "-5"],
+    ] {
+        let (code, _, err) = run(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+    }
+}
