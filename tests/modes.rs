@@ -19,15 +19,10 @@ fn linear_worn(extra: &[&str], damped: bool, wear: f64) -> (Simulation, Modes) {
     let p: Params = load(None, &sets).unwrap();
     let tables = MeshModel::new(&p).tables_for_wear(wear);
     let switches = Switches {
-        friction: false,
-        stiffness_variation: false,
-        static_te: false,
-        wear_te: false,
-        cage_rotation: false,
         mesh_damping: damped,
         shaft_damping: damped,
         bearing_damping: damped,
-        ..Switches::default()
+        ..Switches::linear()
     };
     let mut sim = Simulation::with_switches(&p, tables, switches);
     let residual = settle_static(&mut sim).unwrap();

@@ -75,16 +75,7 @@ pub fn run(args: &ModesArgs) -> Result<(), CliError> {
     }
     let wear = params.operating.wear_cycles;
     let tables = MeshModel::new(&params).tables_for_wear(wear);
-    // The mean mesh, no time-dependent excitation, no friction: the linear system about the
-    // loaded equilibrium.
-    let switches = Switches {
-        friction: false,
-        stiffness_variation: false,
-        static_te: false,
-        wear_te: false,
-        ..Switches::default()
-    };
-    let mut sim = Simulation::with_switches(&params, tables, switches);
+    let mut sim = Simulation::with_switches(&params, tables, Switches::linear());
     let run_err = |e: modes::ModesError| CliError::Run(e.to_string());
     modes::settle_static(&mut sim).map_err(run_err)?;
     let m = modes::modes(&sim).map_err(run_err)?;

@@ -109,6 +109,20 @@ impl Default for Switches {
 }
 
 impl Switches {
+    /// The time-invariant system the linear modes are taken of: the mean mesh stiffness, no
+    /// static or wear TE, no friction, the rollers fixed; damping, backlash and the speed
+    /// regulation on.
+    pub fn linear() -> Self {
+        Self {
+            friction: false,
+            stiffness_variation: false,
+            static_te: false,
+            wear_te: false,
+            cage_rotation: false,
+            ..Self::default()
+        }
+    }
+
     /// Everything dissipative or explicitly time-dependent off: the conservative reference.
     pub fn conservative() -> Self {
         Self {
