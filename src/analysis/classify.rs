@@ -4,14 +4,17 @@
 //! Points p₀…p_{M−1} (1-D or 2-D, one per forcing period, after the transient):
 //!
 //! 1. **period-n** (smallest n ≤ `max_period`): |p_{i+n,d} − p_{i,d}| ≤ tol_d for every i and
-//!    coordinate d, with tol_d = max(`rel_tol` · range_d, `abs_tol` · max_i |p_{i,d}|).
+//!    coordinate d, with tol_d = max(`rel_tol` · range_d, `abs_tol` · max_i |p_{i,d}|), and the
+//!    n branches distinct: for every k < n and every i, p_{i+k} differs from p_i by more than
+//!    tol_d in some coordinate (so an attractor about one tolerance cell wide cannot pass for
+//!    period-n by an accidental near-return at lag n).
 //!    range_d (max − min of coordinate d) is the attractor size, so the test does not depend on
 //!    units or amplitude: rel_tol = 1e-3 leaves room for a slowly decaying transient near a
 //!    bifurcation (Floquet multiplier close to 1) while the branches of a period-2 orbit, which
 //!    *are* the attractor size apart, are never merged. The absolute floor (1e-6 of the point
 //!    magnitude) only matters for a period-1 orbit, whose range is round-off.
-//! 2. **unresolved**: no period ≤ `max_period` but an exact repeat with `max_period` < n ≤ M/3
-//!    (a long-period orbit, or a sweep step that did not settle).
+//! 2. **unresolved**: no period ≤ `max_period` but an exact repeat with distinct branches with
+//!    `max_period` < n ≤ M/3 (a long-period orbit, or a sweep step that did not settle).
 //! 3. Closed-curve test (2-D points): the tour of the points in angle order about their
 //!    centroid is at most `curve_ratio` (1.5) times their convex-hull perimeter (coordinates
 //!    scaled by their ranges). A fractal cloud ordered by angle zigzags radially, so its tour
@@ -312,11 +315,32 @@ pub fn classify_with_resolution<const D: usize>(
         curve_ratio: None,
         lambda_per_period,
     };
-    if let Some(n) = out.repeat_residuals.iter().position(|&r| r <= 1.0) {
-        out.motion = Motion::Periodic((n + 1) as u8);
+    // The n branches of a period-n orbit must be told apart: every pair of points k < n
+    // sections apart differs by more than the tolerance in some coordinate. An attractor of
+    // about one tolerance cell (a sub-resolution torus of the cage modulation) can repeat
+    // "at lag n" by accident while its points a lag 1 apart are no further than that.
+    let branches_distinct = |n: usize| -> bool {
+        (1..n).all(|k| {
+            points
+                .iter()
+                .zip(&points[k..])
+                .map(|(a, b)| {
+                    (0..D)
+                        .map(|d| (b[d] - a[d]).abs() / tol[d])
+                        .fold(0.0, f64::max)
+                })
+                .fold(f64::INFINITY, f64::min)
+                > 1.0
+        })
+    };
+    if let Some(n) =
+        (1..=s.max_period).find(|&n| out.repeat_residuals[n - 1] <= 1.0 && branches_distinct(n))
+    {
+        out.motion = Motion::Periodic(n as u8);
         return Ok(out);
     }
-    let long_repeat = (s.max_period + 1..=points.len() / 3).any(|n| residual(n) <= 1.0);
+    let long_repeat =
+        (s.max_period + 1..=points.len() / 3).any(|n| residual(n) <= 1.0 && branches_distinct(n));
     if long_repeat {
         return Ok(out);
     }
@@ -353,6 +377,44 @@ mod tests {
         assert_eq!(Motion::Chaotic.as_str(), "chaotic");
         assert_eq!(Motion::Periodic(3).period(), Some(3));
         assert_eq!(Motion::Chaotic.period(), None);
+    }
+
+    #[test]
+    fn a_torus_under_two_resolution_cells_wide_is_not_period_four() {
+        // A closed curve (radius r, rotation number 0.249 per section: near-returns every 4)
+        // with a resolution floor of 2r / 1.6, i.e. the whole attractor 1.6 cells wide: its
+        // points 4 apart are within the resolution, its points 1 apart (a quarter turn) not
+        // always (so not period-1) but sometimes (so the four "branches" are not distinct).
+        // With λ < 0 it is the driven torus it is.
+        let r = 1e-9;
+        let pts: Vec<[f64; 2]> = (0..400)
+            .map(|i| {
+                let a = 2.0 * PI * 0.249 * i as f64;
+                [5e-5 + r * a.cos(), 4e-3 + r * 1e3 * a.sin()]
+            })
+            .collect();
+        let res = [2.0 * r / 1.6, 2.0 * r * 1e3 / 1.6];
+        let s = ClassifierSettings::default();
+        let c = classify_with_resolution(&pts, Some(-0.2), &s, res).unwrap();
+        assert!(
+            c.repeat_residuals[0] > 1.0 && c.repeat_residuals[3] <= 1.0,
+            "{c:?}"
+        );
+        assert_eq!(c.motion, Motion::QuasiPeriodic, "{c:?}");
+        // The same curve shrunk into four tiny loops around four well-separated points (a
+        // period-4 orbit spread by the modulation) stays period-4.
+        let pts: Vec<[f64; 2]> = (0..400)
+            .map(|i| {
+                let k = (i % 4) as f64;
+                let a = 2.0 * PI * 0.013 * i as f64;
+                [
+                    5e-5 + 20.0 * r * k + 0.3 * r * a.cos(),
+                    4e-3 + r * 1e3 * (k * k + 0.3 * a.sin()),
+                ]
+            })
+            .collect();
+        let c = classify_with_resolution(&pts, Some(-0.2), &s, res).unwrap();
+        assert_eq!(c.motion, Motion::Periodic(4), "{c:?}");
     }
 
     #[test]
