@@ -192,9 +192,17 @@ fn modes_prints_every_mode_with_its_energy_shares() {
     let fm = mesh["frequency_hz"].as_f64().unwrap();
     let r4 = mesh["resonance_rpm"]["harmonic_4"].as_f64().unwrap();
     assert!((r4 - fm * 60.0 / 96.0).abs() < 1e-6 * r4, "{r4} vs {fm}");
-    let (code, table, err) = run(&["modes", "--wear-cycles", "1e8"]);
+    let png = tmp("modes").join("campbell.png");
+    let (code, table, err) = run(&[
+        "modes",
+        "--wear-cycles",
+        "1e8",
+        "--plot",
+        png.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "{err}");
     assert_eq!(table.lines().count(), 2 + 24, "{table}");
+    assert!(is_png(&png), "{}", png.display());
     for args in [
         vec!["modes", "--mesh-share", "2"],
         vec!["modes", "--wear-cycles", "-5"],

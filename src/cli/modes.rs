@@ -24,6 +24,9 @@ pub struct ModesArgs {
     /// Print JSON instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Draw a Campbell diagram (the mesh-driven modes against k·f_m over speed) into FILE.png.
+    #[arg(long, value_name = "FILE.png")]
+    pub plot: Option<std::path::PathBuf>,
 }
 
 #[derive(Debug, Serialize)]
@@ -90,7 +93,66 @@ pub fn run(args: &ModesArgs) -> Result<(), CliError> {
     } else {
         print_table(&out);
     }
+    if let Some(path) = &args.plot {
+        campbell(path, &out, z1, args.mesh_share)?;
+    }
     Ok(())
+}
+
+/// Campbell diagram: the modes the mesh drives as horizontal lines, the mesh harmonics
+/// k·f_m = k z₁ n / 60 as rays over pinion speed n, the parameters' speed marked.
+fn campbell(path: &std::path::Path, o: &Out, z1: f64, share: f64) -> Result<(), CliError> {
+    use gearbox_sim::plot::{draw_panels, Panel, Series};
+    let n_max = 2.5 * o.speed_rpm;
+    let driven: Vec<&ModeOut> = o
+        .modes
+        .iter()
+        .filter(|m| m.resonance_rpm.is_some())
+        .collect();
+    let f_top = 1.15
+        * driven
+            .iter()
+            .map(|m| m.frequency_hz)
+            .fold(o.mesh_frequency_hz, f64::max);
+    let mut panel = Panel::new(
+        format!(
+            "Campbell diagram, N_s = {:.1e}: modes with ≥ {:.0} % mesh strain energy, mesh harmonics",
+            o.wear_cycles,
+            100.0 * share
+        ),
+        "pinion speed (r/min)",
+        "frequency (Hz)",
+    );
+    for m in &driven {
+        panel = panel.with(Series::line(
+            format!(
+                "mode {}: {:.0} Hz, {:.0} % mesh, ζ {:.3}",
+                m.index,
+                m.frequency_hz,
+                100.0 * m.mesh_energy_share,
+                m.damping_ratio
+            ),
+            vec![(0.0, m.frequency_hz), (n_max, m.frequency_hz)],
+        ));
+    }
+    for k in 1..=4 {
+        let label = if k == 1 {
+            "f_m".to_string()
+        } else {
+            format!("{k} f_m")
+        };
+        let n_end = (f_top * 60.0 / (k as f64 * z1)).min(n_max);
+        panel = panel.with(Series::line(
+            label,
+            vec![(0.0, 0.0), (n_end, k as f64 * z1 * n_end / 60.0)],
+        ));
+    }
+    panel = panel.with(Series::line(
+        format!("{:.0} r/min", o.speed_rpm),
+        vec![(o.speed_rpm, 0.0), (o.speed_rpm, f_top)],
+    ));
+    super::create_parent_dir(path)?;
+    draw_panels(path, &[panel], 1, (1200, 750)).map_err(|e| CliError::Run(e.to_string()))
 }
 
 fn output(m: &Modes, wear: f64, speed_rpm: f64, z1: f64, h: f64, share: f64) -> Out {
