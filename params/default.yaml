@@ -115,11 +115,11 @@ gearbox_sim:
     # default_step_is_converged): x_n and pinion y within 4e-3 RMS of T_m/128; axial bearing-node
     # accelerations are ~6 % off (0.4 % at 128): use 128 for axial vibration signals.
     steps_per_mesh_period: 64
-    # Largest RK4 step: below ~5900 r/min the mesh period would make T_m/64 longer, and RK4
-    # loses stability at omega h = 2.78 for the stiffest mode (24.7 kHz, `gearbox-sim modes`):
+    # Largest RK4 step: below 5813 r/min T_m/64 would be longer, and RK4 loses stability at
+    # omega h = 2 sqrt(2) = 2.83 for the stiffest (undamped) mode (24.7 kHz, `gearbox-sim modes`):
     # T_m/64 diverged at 2000 r/min (omega h = 3.0). At low speeds the steps per mesh period grow
-    # so that h <= 6.8 us (omega h <= 1.05, what the convergence test checks at 5818 r/min).
-    max_step_us: 6.8
+    # so that h <= 6.72 us, the step the convergence test checks at 5818 r/min (omega h = 1.04).
+    max_step_us: 6.72
 
     # ---- Telemetry: virtual piezoelectric accelerometers and tachometer ----------------------
     sample_rate_hz: 51200.0           # output rate of every accelerometer (51.2 kHz: 2.56 x 20 kHz band)

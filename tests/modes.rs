@@ -175,14 +175,14 @@ fn mesh_mode_holds_the_mesh_energy_and_scales_with_the_mesh_stiffness() {
 #[test]
 fn the_step_is_capped_at_low_speed() {
     // T_m/64 at 2000 r/min is 19.5 µs: ω h = 3.0 for the stiffest mode (24.7 kHz), beyond
-    // RK4's stability limit 2.78 — it diverged (NaN at 1.7 ms). With max_step_us = 6.8 the
-    // steps per mesh period grow to ceil(T_m / 6.8 µs) and the run stays finite.
-    assert_eq!(steps_per_mesh_period(64, 6.8e-6, 1.0 / 2327.2), 64);
-    assert_eq!(steps_per_mesh_period(64, 6.8e-6, 1.0 / 800.0), 184);
+    // RK4's stability limit 2√2 ≈ 2.83 — it diverged (NaN at 1.7 ms). With max_step_us = 6.72
+    // the steps per mesh period grow to ceil(T_m / 6.72 µs) and the run stays finite.
+    assert_eq!(steps_per_mesh_period(64, 6.72e-6, 1.0 / 2327.2), 64);
+    assert_eq!(steps_per_mesh_period(64, 6.72e-6, 1.0 / 800.0), 187);
     assert_eq!(steps_per_mesh_period(64, 1.0e-6, 64e-6), 64);
     let p = load(None, &["speed_rpm=2000".into()]).unwrap();
     let mut sim = Simulation::new(&p, MeshModel::new(&p).tables_for_wear(3e8));
-    assert!(sim.step_size() <= 6.8e-6, "step {}", sim.step_size());
+    assert!(sim.step_size() <= 6.72e-6, "step {}", sim.step_size());
     let (_, m) = linear(&["speed_rpm=2000", "steps_per_mesh_period=64"], false);
     let omega_h = 2.0 * std::f64::consts::PI * m.highest_frequency() * sim.step_size();
     assert!(omega_h < 1.1, "ω_max h = {omega_h}");

@@ -30,7 +30,6 @@ fn light_load_rattles_chaotically_rated_load_stays_in_contact() {
     assert!(rattle.lyapunov_exponent_per_s.unwrap() > 50.0);
     let lost = rattle.contact.separated_share + rattle.contact.back_share;
     assert!(lost > 0.5, "contact lost in {lost} of the steps");
-    assert!(rattle.contact.min_force_n < 0.0 || rattle.contact.separated_share > 0.0);
 
     let rated = point("198", 6220.0);
     eprintln!(

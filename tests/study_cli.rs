@@ -178,7 +178,7 @@ fn modes_prints_every_mode_with_its_energy_shares() {
     assert!((v["mesh_frequency_hz"].as_f64().unwrap() - 2327.2).abs() < 0.01);
     // ω_max h of the default step is inside RK4's stability region.
     let wh = v["highest_omega_h"].as_f64().unwrap();
-    assert!(wh > 0.0 && wh < 2.78, "{wh}");
+    assert!(wh > 0.0 && wh < 2.0 * 2f64.sqrt(), "{wh}");
     let mesh = modes
         .iter()
         .max_by(|a, b| {

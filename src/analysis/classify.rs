@@ -5,9 +5,10 @@
 //!
 //! 1. **period-n** (smallest n ≤ `max_period`): |p_{i+n,d} − p_{i,d}| ≤ tol_d for every i and
 //!    coordinate d, with tol_d = max(`rel_tol` · range_d, `abs_tol` · max_i |p_{i,d}|), and the
-//!    n branches distinct: for every k < n and every i, p_{i+k} differs from p_i by more than
-//!    tol_d in some coordinate (so an attractor about one tolerance cell wide cannot pass for
-//!    period-n by an accidental near-return at lag n).
+//!    either every residue class {p_i : i ≡ r mod n} one cluster (range ≤ tol_d) or the n
+//!    branches always told apart (for every k < n and every i, p_{i+k} differs from p_i by
+//!    more than tol_d in some coordinate) — so an attractor about one tolerance cell wide
+//!    cannot pass for period-n by an accidental near-return at lag n.
 //!    range_d (max − min of coordinate d) is the attractor size, so the test does not depend on
 //!    units or amplitude: rel_tol = 1e-3 leaves room for a slowly decaying transient near a
 //!    bifurcation (Floquet multiplier close to 1) while the branches of a period-2 orbit, which
@@ -29,8 +30,10 @@
 //!      second, incommensurate forcing frequency: the driving phase is not in the state, so
 //!      the measured λ₁ is negative), otherwise **unresolved** (a negative exponent excludes
 //!      chaos, so the orbit is periodic with a period the record cannot show, or unsettled).
-//! 5. Without λ: a closed curve → **quasi-periodic**, otherwise **chaotic**. 1-D points
-//!    without λ cannot show a curve and are called chaotic.
+//! 5. Without λ: a closed curve → **quasi-periodic**, otherwise **chaotic** — if the points
+//!    span at least [`MIN_CLOUD_CELLS`] tolerance cells in some coordinate; a smaller
+//!    attractor is **unresolved** (a torus of the size of the resolution is no cloud). 1-D
+//!    points without λ cannot show a curve and are called chaotic on the same condition.
 //!
 //! References: Moon, *Chaotic Vibrations* (1987) §2 for the section signatures; Kahraman &
 //! Singh (1990) use the same Poincaré-map reading for the backlash gear pair.
@@ -38,6 +41,10 @@
 use serde::Serialize;
 
 use super::{check_finite, AnalysisError};
+
+/// Without λ, a non-periodic section off a closed curve is called chaotic only if it spans at
+/// least this many tolerance cells in some coordinate (otherwise unresolved).
+pub const MIN_CLOUD_CELLS: f64 = 4.0;
 
 /// Largest period the classifier can name.
 pub const MAX_PERIOD: usize = 16;
@@ -315,10 +322,28 @@ pub fn classify_with_resolution<const D: usize>(
         curve_ratio: None,
         lambda_per_period,
     };
-    // The n branches of a period-n orbit must be told apart: every pair of points k < n
-    // sections apart differs by more than the tolerance in some coordinate. An attractor of
-    // about one tolerance cell (a sub-resolution torus of the cage modulation) can repeat
-    // "at lag n" by accident while its points a lag 1 apart are no further than that.
+    // A lag-n repeat alone can be an accident: an attractor about one tolerance cell wide
+    // (a sub-resolution torus of the cage modulation) drifts slowly along its curve and so
+    // repeats "at lag n" while its points a lag 1 apart are no further than that. A period-n
+    // also needs either every residue class (points i ≡ r mod n) to be one tight cluster
+    // (range ≤ tol: a settled orbit, even one just past a doubling whose new branches are
+    // still closer than the tolerance), or its n branches always told apart (every pair of
+    // points k < n sections apart differs by more than the tolerance: a distinct orbit whose
+    // classes still drift with a slowly decaying transient). The torus has neither.
+    let classes_tight = |n: usize| -> bool {
+        (0..n).all(|r| {
+            (0..D).all(|d| {
+                let (lo, hi) = points
+                    .iter()
+                    .skip(r)
+                    .step_by(n)
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                        (lo.min(p[d]), hi.max(p[d]))
+                    });
+                hi - lo <= tol[d]
+            })
+        })
+    };
     let branches_distinct = |n: usize| -> bool {
         (1..n).all(|k| {
             points
@@ -333,14 +358,15 @@ pub fn classify_with_resolution<const D: usize>(
                 > 1.0
         })
     };
+    let periodic_at = |n: usize| classes_tight(n) || branches_distinct(n);
     if let Some(n) =
-        (1..=s.max_period).find(|&n| out.repeat_residuals[n - 1] <= 1.0 && branches_distinct(n))
+        (1..=s.max_period).find(|&n| out.repeat_residuals[n - 1] <= 1.0 && periodic_at(n))
     {
         out.motion = Motion::Periodic(n as u8);
         return Ok(out);
     }
     let long_repeat =
-        (s.max_period + 1..=points.len() / 3).any(|n| residual(n) <= 1.0 && branches_distinct(n));
+        (s.max_period + 1..=points.len() / 3).any(|n| residual(n) <= 1.0 && periodic_at(n));
     if long_repeat {
         return Ok(out);
     }
@@ -358,6 +384,9 @@ pub fn classify_with_resolution<const D: usize>(
         Some(_) if on_curve => Motion::QuasiPeriodic,
         Some(_) => Motion::Unresolved,
         None if on_curve => Motion::QuasiPeriodic,
+        // A cloud needs room to show: an attractor a few tolerance cells wide (a
+        // sub-resolution torus) is no evidence of chaos without λ.
+        None if (0..D).all(|d| size[d] < MIN_CLOUD_CELLS * tol[d]) => Motion::Unresolved,
         None => Motion::Chaotic,
     };
     Ok(out)
@@ -380,7 +409,7 @@ mod tests {
     }
 
     #[test]
-    fn a_torus_under_two_resolution_cells_wide_is_not_period_four() {
+    fn sections_under_two_resolution_cells_are_neither_period_four_nor_chaos() {
         // A closed curve (radius r, rotation number 0.249 per section: near-returns every 4)
         // with a resolution floor of 2r / 1.6, i.e. the whole attractor 1.6 cells wide: its
         // points 4 apart are within the resolution, its points 1 apart (a quarter turn) not
@@ -401,6 +430,21 @@ mod tests {
             "{c:?}"
         );
         assert_eq!(c.motion, Motion::QuasiPeriodic, "{c:?}");
+        // Without λ a cloud (the Hénon attractor, a = 1.4, b = 0.3, range ≈ 2.6 × 0.8)
+        // 1.6 cells wide is unresolved; the same cloud at 100 cells is chaotic.
+        let mut p = [0.1, 0.1];
+        let mut henon = Vec::new();
+        for i in 0..1400 {
+            p = [1.0 - 1.4 * p[0] * p[0] + p[1], 0.3 * p[0]];
+            if i >= 1000 {
+                henon.push(p);
+            }
+        }
+        for (cells, motion) in [(1.6, Motion::Unresolved), (100.0, Motion::Chaotic)] {
+            let res = [2.6 / cells, 0.8 / cells];
+            let c = classify_with_resolution(&henon, None, &s, res).unwrap();
+            assert_eq!(c.motion, motion, "{cells} cells: {c:?}");
+        }
         // The same curve shrunk into four tiny loops around four well-separated points (a
         // period-4 orbit spread by the modulation) stays period-4.
         let pts: Vec<[f64; 2]> = (0..400)
@@ -414,6 +458,19 @@ mod tests {
             })
             .collect();
         let c = classify_with_resolution(&pts, Some(-0.2), &s, res).unwrap();
+        assert_eq!(c.motion, Motion::Periodic(4), "{c:?}");
+        // Just past a 2 → 4 doubling: branch A split by 0.6 tolerance cells (not yet told
+        // apart), branch B by 3 cells; each of the four points settled. Still period-4.
+        let tol = 0.02;
+        let pts: Vec<[f64; 2]> = (0..400)
+            .map(|i| {
+                let (base, split) = if i % 2 == 0 { (0.0, 0.6) } else { (1.0, 3.0) };
+                let sign = if (i / 2) % 2 == 0 { 1.0 } else { -1.0 };
+                let x = base + sign * 0.5 * split * tol;
+                [x, 2.0 * x]
+            })
+            .collect();
+        let c = classify_with_resolution(&pts, Some(-0.2), &s, [tol, 2.0 * tol]).unwrap();
         assert_eq!(c.motion, Motion::Periodic(4), "{c:?}");
     }
 

@@ -6,6 +6,7 @@ use clap::Args;
 use gearbox_sim::dynamics::model::Switches;
 use gearbox_sim::dynamics::modes::{self, Modes};
 use gearbox_sim::dynamics::simulator::Simulation;
+use gearbox_sim::dynamics::Dof;
 use gearbox_sim::gear::mesh::MeshModel;
 use serde::Serialize;
 
@@ -40,6 +41,9 @@ struct ModeOut {
     /// Pinion speeds, r/min, at which k·f_m = f_n for k = 1..4, and the principal parametric
     /// resonance f_m = 2 f_n (only for modes the mesh drives).
     resonance_rpm: Option<Resonances>,
+    /// The gear pair turning as one body (θ₁z, θ₂z, x_n = 0), held by the load's speed
+    /// regulation: not a structural mode.
+    rigid_rotation: bool,
 }
 
 #[derive(Debug, Serialize)]
@@ -59,7 +63,7 @@ struct Out {
     mesh_stiffness_n_per_m: f64,
     mesh_deflection_m: f64,
     stiffness_asymmetry: f64,
-    /// ω_max · h of the RK4 step at the parameters' speed (RK4 is stable below 2.78).
+    /// ω_max · h of the RK4 step at the parameters' speed (RK4 is stable below 2√2 ≈ 2.83 for an undamped mode).
     highest_omega_h: f64,
     modes: Vec<ModeOut>,
 }
@@ -171,6 +175,8 @@ fn output(m: &Modes, wear: f64, speed_rpm: f64, z1: f64, h: f64, share: f64) -> 
                 .into_iter()
                 .map(|(d, s)| (d.name().to_string(), s))
                 .collect(),
+            rigid_rotation: md.mesh_energy < 0.01
+                && md.kinetic_energy[Dof::G1RZ.pos()] + md.kinetic_energy[Dof::G2RZ.pos()] > 0.95,
             resonance_rpm: (md.mesh_energy >= share).then(|| Resonances {
                 harmonic_1: rpm(md.frequency_hz, 1.0),
                 harmonic_2: rpm(md.frequency_hz, 2.0),
@@ -194,8 +200,9 @@ fn output(m: &Modes, wear: f64, speed_rpm: f64, z1: f64, h: f64, share: f64) -> 
 
 fn print_table(o: &Out) {
     println!(
-        "Linear modes about the loaded equilibrium: N_s = {:.3e}, k_m = {:.4e} N/m, x_n = {:.2} µm, \
-         f_m = {:.1} Hz at {:.0} r/min, ω_max·h = {:.2} (RK4 stable below 2.78)",
+        "Linear modes about the loaded equilibrium: N_s = {:.3e}, k_m = {:.4e} N/m, x_n = {:.2} µm \
+         (backlash half-width + mesh deflection), f_m = {:.1} Hz at {:.0} r/min, ω_max·h = {:.2} \
+         (RK4 stable below 2.83)",
         o.wear_cycles,
         o.mesh_stiffness_n_per_m,
         o.mesh_deflection_m * 1e6,
@@ -214,12 +221,16 @@ fn print_table(o: &Out) {
             .map(|(d, s)| format!("{d} {:.0}%", 100.0 * s))
             .collect::<Vec<_>>()
             .join(", ");
-        let res = md.resonance_rpm.as_ref().map_or(String::new(), |r| {
-            format!(
-                "{:.0} / {:.0} / {:.0} / {:.0}; {:.0}",
-                r.harmonic_1, r.harmonic_2, r.harmonic_3, r.harmonic_4, r.parametric_2fn
-            )
-        });
+        let res = if md.rigid_rotation {
+            "rigid rotation of the pair, held by the load's speed regulation".to_string()
+        } else {
+            md.resonance_rpm.as_ref().map_or(String::new(), |r| {
+                format!(
+                    "{:.0} / {:.0} / {:.0} / {:.0}; {:.0}",
+                    r.harmonic_1, r.harmonic_2, r.harmonic_3, r.harmonic_4, r.parametric_2fn
+                )
+            })
+        };
         println!(
             "{:>3} {:>10.1} {:>7.4} {:>7.1}  {:<34} {res}",
             md.index,

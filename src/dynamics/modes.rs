@@ -17,9 +17,7 @@
 use nalgebra::{DMatrix, SymmetricEigen};
 
 use super::dof::{Dof, N_DOF, N_STATE};
-use super::rk4::OdeSystem;
 use super::simulator::Simulation;
-use crate::error::DynamicsError;
 
 /// One undamped mode.
 #[derive(Debug, Clone, PartialEq)]
@@ -75,7 +73,7 @@ impl Modes {
     }
 
     /// The highest natural frequency, Hz (sets the explicit step's stability: RK4 needs
-    /// ω h < 2.78 for an undamped mode).
+    /// |ω h| < 2√2 ≈ 2.83 for an undamped mode).
     pub fn highest_frequency(&self) -> f64 {
         self.modes.last().map_or(0.0, |m| m.frequency_hz)
     }
@@ -86,10 +84,8 @@ impl Modes {
 pub enum ModesError {
     #[error("static equilibrium not found: largest acceleration {residual:.3e} after {iterations} Newton iterations")]
     NoEquilibrium { residual: f64, iterations: usize },
-    #[error("the linearised stiffness is not positive definite: eigenvalue {value:.3e} (is the speed regulation off?)")]
+    #[error("the linearised stiffness is not positive definite (eigenvalue {value:.3e}): the equilibrium is not a stable loaded contact (load near zero, teeth or rollers at the edge of contact, or the speed regulation off)")]
     NotPositive { value: f64 },
-    #[error(transparent)]
-    Dynamics(#[from] DynamicsError),
 }
 
 /// Finite-difference steps: translations (m) and rotations (rad).
@@ -100,16 +96,8 @@ fn perturbation(d: usize) -> f64 {
     }
 }
 
-fn accelerations(sim: &Simulation, y: &[f64; N_STATE]) -> [f64; N_DOF] {
-    let sys = sim.model_at();
-    let mut dy = [0.0; N_STATE];
-    sys.rhs(sim.time(), y, &mut dy);
-    let mut a = [0.0; N_DOF];
-    a.copy_from_slice(&dy[N_DOF..]);
-    a
-}
-
-/// ∂a/∂y_j for j in `cols` (central differences), as a 24 × cols.len() matrix.
+/// ∂a/∂y for the 24 positions (`offset` 0) or the 24 velocities (`offset` N_DOF), central
+/// differences, as a 24 × 24 matrix.
 fn jacobian(sim: &Simulation, y: &[f64; N_STATE], offset: usize) -> DMatrix<f64> {
     let mut j = DMatrix::zeros(N_DOF, N_DOF);
     for c in 0..N_DOF {
@@ -117,7 +105,7 @@ fn jacobian(sim: &Simulation, y: &[f64; N_STATE], offset: usize) -> DMatrix<f64>
         let (mut yp, mut ym) = (*y, *y);
         yp[offset + c] += d;
         ym[offset + c] -= d;
-        let (ap, am) = (accelerations(sim, &yp), accelerations(sim, &ym));
+        let (ap, am) = (sim.accelerations_at(&yp), sim.accelerations_at(&ym));
         for r in 0..N_DOF {
             j[(r, c)] = (ap[r] - am[r]) / (2.0 * d);
         }
@@ -131,10 +119,22 @@ pub fn settle_static(sim: &mut Simulation) -> Result<f64, ModesError> {
     const ITERATIONS: usize = 40;
     let mut y = *sim.state();
     y[N_DOF..].fill(0.0);
-    let residual = |a: &[f64; N_DOF]| a.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    // NaN-propagating: a non-finite acceleration is never "converged".
+    let residual = |a: &[f64; N_DOF]| {
+        a.iter().fold(0.0_f64, |m, v| {
+            if v.is_finite() {
+                m.max(v.abs())
+            } else {
+                f64::NAN
+            }
+        })
+    };
     for _ in 0..ITERATIONS {
-        let a = accelerations(sim, &y);
+        let a = sim.accelerations_at(&y);
         let r = residual(&a);
+        if r.is_nan() {
+            break;
+        }
         if r < 1e-6 {
             sim.set_state(y);
             return Ok(r);
@@ -148,7 +148,7 @@ pub fn settle_static(sim: &mut Simulation) -> Result<f64, ModesError> {
             y[k] += v;
         }
     }
-    let r = residual(&accelerations(sim, &y));
+    let r = residual(&sim.accelerations_at(&y));
     Err(ModesError::NoEquilibrium {
         residual: r,
         iterations: ITERATIONS,
@@ -201,7 +201,8 @@ pub fn modes(sim: &Simulation) -> Result<Modes, ModesError> {
         });
     }
     modes.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
-    let equilibrium_residual = accelerations(sim, &y)
+    let equilibrium_residual = sim
+        .accelerations_at(&y)
         .iter()
         .fold(0.0_f64, |m, v| m.max(v.abs()));
     Ok(Modes {

@@ -402,9 +402,15 @@ impl Simulation {
     /// Accelerations of all DOFs at the current state, m/s² or rad/s² (one RHS evaluation; in
     /// the inertial sense: the nominal-frame acceleration plus the commanded ω̇ for θz).
     pub fn accelerations(&self) -> [f64; N_DOF] {
+        self.accelerations_at(&self.y)
+    }
+
+    /// Accelerations of all DOFs at state `y` and the current time and step kinematics
+    /// (one RHS evaluation), e.g. to linearise the model about a state.
+    pub fn accelerations_at(&self, y: &[f64; N_STATE]) -> [f64; N_DOF] {
         let sys = self.view(0.0, true);
         let mut dy = [0.0; N_STATE];
-        sys.rhs(self.time(), &self.y, &mut dy);
+        sys.rhs(self.time(), y, &mut dy);
         let mut a = [0.0; N_DOF];
         a.copy_from_slice(&dy[N_DOF..]);
         a

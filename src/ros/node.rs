@@ -259,6 +259,12 @@ fn sim_loop(
     duration: Option<f64>,
 ) {
     set_thread_nice(REALTIME_NICE);
+    // The wear history accrued at the starting torque: a live load change does not re-wear
+    // the teeth at the new torque (wear_load_torque_nm = 0 means "the starting torque" here).
+    params
+        .wear
+        .load_torque
+        .get_or_insert(params.operating.load_torque);
     let block_duration = tele.block_duration();
     let total = duration.map(|d| (d / block_duration).ceil().max(1.0) as u64);
     let mut ramp = params.node.speed_ramp;
