@@ -303,17 +303,15 @@ pub fn classify_with_resolution<const D: usize>(
             .max(resolution[d])
             .max(f64::MIN_POSITIVE)
     });
-    let residual = |n: usize| -> f64 {
-        points
-            .iter()
-            .zip(&points[n..])
-            .map(|(a, b)| {
-                (0..D)
-                    .map(|d| (b[d] - a[d]).abs() / tol[d])
-                    .fold(0.0, f64::max)
-            })
-            .fold(0.0, f64::max)
+    // Distances, in tolerance cells (largest over the coordinates), of the points n apart.
+    let lag_distances = |n: usize| {
+        points.iter().zip(&points[n..]).map(|(a, b)| {
+            (0..D)
+                .map(|d| (b[d] - a[d]).abs() / tol[d])
+                .fold(0.0, f64::max)
+        })
     };
+    let residual = |n: usize| -> f64 { lag_distances(n).fold(0.0, f64::max) };
     let repeat_residuals: Vec<f64> = (1..=s.max_period).map(residual).collect();
     let mut out = Classification {
         motion: Motion::Unresolved,
@@ -344,20 +342,8 @@ pub fn classify_with_resolution<const D: usize>(
             })
         })
     };
-    let branches_distinct = |n: usize| -> bool {
-        (1..n).all(|k| {
-            points
-                .iter()
-                .zip(&points[k..])
-                .map(|(a, b)| {
-                    (0..D)
-                        .map(|d| (b[d] - a[d]).abs() / tol[d])
-                        .fold(0.0, f64::max)
-                })
-                .fold(f64::INFINITY, f64::min)
-                > 1.0
-        })
-    };
+    let branches_distinct =
+        |n: usize| -> bool { (1..n).all(|k| lag_distances(k).fold(f64::INFINITY, f64::min) > 1.0) };
     let periodic_at = |n: usize| classes_tight(n) || branches_distinct(n);
     if let Some(n) =
         (1..=s.max_period).find(|&n| out.repeat_residuals[n - 1] <= 1.0 && periodic_at(n))
