@@ -306,18 +306,18 @@ impl MeshModel {
 
     /// Normal load from the pinion torque, F_n = T / (r_b1 cos β_b), N.
     pub fn normal_load(&self) -> f64 {
-        self.params.operating.load_torque
-            / (self.geo.pinion.r_base * self.geo.base_helix_angle.cos())
+        self.normal_load_for(self.params.operating.load_torque)
     }
 
     /// Normal load the wear accrued under (`wear_load_torque_nm`, else the operating
     /// torque), N.
     pub fn wear_normal_load(&self) -> f64 {
-        self.params
-            .wear
-            .load_torque
-            .unwrap_or(self.params.operating.load_torque)
-            / (self.geo.pinion.r_base * self.geo.base_helix_angle.cos())
+        let p = &self.params;
+        self.normal_load_for(p.wear.load_torque.unwrap_or(p.operating.load_torque))
+    }
+
+    fn normal_load_for(&self, torque: f64) -> f64 {
+        torque / (self.geo.pinion.r_base * self.geo.base_helix_angle.cos())
     }
 
     /// A healthy wear state.
