@@ -57,8 +57,8 @@ const FAULTS: [&str; 4] = [
 fn faulted_simulation() -> Simulation {
     let overrides: Vec<String> = FAULTS.iter().map(|s| s.to_string()).collect();
     let p = load(None, &overrides).expect("the faults validate");
-    let tables = gearbox_sim::simulation::mesh_tables(&p, 0.0).expect("tables");
-    let mut sim = gearbox_sim::simulation::simulation(&p, tables).expect("valid defects");
+    let tables = gearbox_sim::telemetry::mesh_tables(&p, 0.0).expect("tables");
+    let mut sim = gearbox_sim::telemetry::faulted_simulation(&p, tables).expect("valid defects");
     sim.advance(20_000).expect("faulted run is finite");
     sim
 }

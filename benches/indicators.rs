@@ -9,7 +9,7 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, Criterion};
 use gearbox_sim::config::load;
 use gearbox_sim::diagnosis::LiveIndicators;
-use gearbox_sim::simulation::{mesh_tables, Telemetry, TelemetryMessage};
+use gearbox_sim::telemetry::{mesh_tables, Telemetry, TelemetryMessage};
 
 fn live(c: &mut Criterion) {
     let p = load(None, &[]).expect("default params");

@@ -4,7 +4,7 @@
 //!
 //! With faults (issue target: all tables of a default gearbox with faults ≤ 1 s, ≤ 64 MB):
 //! `tables_faulted_3e8` builds the worn tables with ISO class 6 pitch deviations, a run-out and
-//! a root crack, a spall and a chipped tip on three teeth (`simulation::mesh_tables`); the heap
+//! a root crack, a spall and a chipped tip on three teeth (`telemetry::mesh_tables`); the heap
 //! the per-tooth layer adds is printed once.
 //!
 //! Run: `cargo bench --bench mesh`.
@@ -41,7 +41,7 @@ fn bench(c: &mut Criterion) {
         ],
     )
     .expect("faults validate");
-    let t = gearbox_sim::simulation::mesh_tables(&faulted, 3e8).expect("tables");
+    let t = gearbox_sim::telemetry::mesh_tables(&faulted, 3e8).expect("tables");
     eprintln!(
         "per-tooth layer: hunting period {} mesh periods, {} faulted-pair curves, {} bytes of heap",
         t.hunting_period(),
@@ -50,7 +50,7 @@ fn bench(c: &mut Criterion) {
     );
     g.bench_function("tables_faulted_3e8", |b| {
         b.iter(|| {
-            black_box(gearbox_sim::simulation::mesh_tables(
+            black_box(gearbox_sim::telemetry::mesh_tables(
                 &faulted,
                 black_box(3e8),
             ))

@@ -15,7 +15,7 @@ use criterion::Criterion;
 use gearbox_sim::bag::{BagOptions, QosProfile, TelemetryRecorder};
 use gearbox_sim::config::load;
 use gearbox_sim::gear::mesh::MeshModel;
-use gearbox_sim::simulation::Telemetry;
+use gearbox_sim::telemetry::Telemetry;
 
 const BLOCKS: usize = 20;
 

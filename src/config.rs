@@ -224,11 +224,16 @@ pub enum EndOfLife {
     Hold,
 }
 
-/// Chunk compression of a recording.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum RecordCompression {
+/// Chunk compression of a bag (`record_compression`; the bag writer's own setting, which
+/// `crate::bag` re-exports as `bag::Compression`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Compression {
+    /// zstd (rosbag2's and the MCAP CLI's default).
+    #[default]
     Zstd,
+    /// LZ4 frames: faster, larger.
     Lz4,
+    /// Uncompressed chunks.
     None,
 }
 
@@ -254,7 +259,7 @@ pub struct NodeParams {
     /// Directory the recordings go into.
     pub record_dir: String,
     /// Chunk compression of the recordings.
-    pub record_compression: RecordCompression,
+    pub record_compression: Compression,
     /// Split the recording into a new file at this size, bytes.
     pub record_split_size: Option<u64>,
     /// Split the recording into a new file after this much bag time, s.
@@ -1007,9 +1012,9 @@ impl RawParams {
             64..=1 << 22,
         )? as usize;
         let record_compression = match self.record_compression.as_str() {
-            "zstd" => RecordCompression::Zstd,
-            "lz4" => RecordCompression::Lz4,
-            "none" => RecordCompression::None,
+            "zstd" => Compression::Zstd,
+            "lz4" => Compression::Lz4,
+            "none" => Compression::None,
             other => {
                 return Err(c.err(
                     "record_compression",

@@ -24,7 +24,7 @@ use crate::analysis::condition::{
 use crate::config::Params;
 use crate::dynamics::bearing_kinematics::{shaft_of_bearing, BearingGeometry};
 use crate::msgs::{Header, Time, VibrationIndicators};
-use crate::simulation::{TelemetryMessage, MIN_DECIMATION};
+use crate::telemetry::{TelemetryMessage, MIN_DECIMATION};
 
 /// Mesh harmonics the live indicators read (f_m and 2 f_m).
 pub const LIVE_HARMONICS: usize = 2;
@@ -377,7 +377,7 @@ fn indicators(
 mod tests {
     use super::*;
     use crate::config::load;
-    use crate::simulation::{mesh_tables, Telemetry};
+    use crate::telemetry::{mesh_tables, Telemetry};
 
     /// `blocks` blocks of the default telemetry (bearing1_radial and the tachometers only, to
     /// keep the test short).

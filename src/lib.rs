@@ -26,7 +26,10 @@
 //! - [`sensor`]: the piezoelectric accelerometer chain (resonance, anti-alias FIR and
 //!   decimation, IEPE high-pass, noise, clipping, quantisation) (pure).
 //! - [`msgs`]: Rust mirrors of the `gearbox_msgs` interface package (`msg/`).
-//! - [`simulation`]: the model with its sensors, one block of messages at a time (pure).
+//! - [`telemetry`]: [`telemetry::Telemetry`], a [`dynamics::Simulation`] with its sensors,
+//!   tachometers and ground truth, one block of messages at a time (pure). The names say which
+//!   is which: a `Simulation` advances the 24-DOF model alone; a `Telemetry` is what a data
+//!   acquisition system would record from it.
 //! - [`diagnosis`]: the bearings' geometry and condition-report options `analyze` and the node
 //!   share, and the sliding-window indicators of the `accel/<sensor>/indicators` topics (pure).
 //! - [`study`]: the study's experiments on the model — a fixed-speed case and a sweep point
@@ -56,5 +59,5 @@ pub mod plot;
 #[cfg(feature = "ros")]
 pub mod ros;
 pub mod sensor;
-pub mod simulation;
+pub mod telemetry;
 pub mod study;

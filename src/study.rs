@@ -443,7 +443,7 @@ pub fn sweep_point(
 ) -> Result<SweepPointResult, StudyError> {
     let mut p = params.clone();
     p.operating.pinion_speed = crate::config::rpm_to_rad_per_s(speed_rpm);
-    let mut sim = crate::simulation::simulation(&p, tables.clone())?;
+    let mut sim = crate::telemetry::faulted_simulation(&p, tables.clone())?;
     let rec = record(&mut sim, settings)?;
     let lambda = if settings.lyapunov_periods > 0 {
         Some(lyapunov_exponent(

@@ -98,7 +98,7 @@ fn csv_holds_the_bag_samples() {
         rows.len()
     );
     assert_eq!(rows.len() % BLOCK, 0);
-    // Sample k is stamped ((k + 1) D − 1) h with D = 6, h = 1 / (6 f_s) (src/simulation.rs):
+    // Sample k is stamped ((k + 1) D − 1) h with D = 6, h = 1 / (6 f_s) (src/telemetry.rs):
     // 16.276 µs for k = 0, then 1/f_s apart; printed to the ns.
     for (k, r) in rows.iter().enumerate() {
         assert_eq!(r.len(), header.len(), "row {k}");

@@ -31,7 +31,7 @@
 
 use gearbox_sim::config::{load, Params};
 use gearbox_sim::sensor::piezo::PiezoChain;
-use gearbox_sim::simulation::{mesh_tables, Telemetry, TelemetryMessage};
+use gearbox_sim::telemetry::{mesh_tables, Telemetry, TelemetryMessage};
 use realfft::num_complex::Complex;
 use realfft::RealFftPlanner;
 

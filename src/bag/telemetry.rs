@@ -1,4 +1,4 @@
-//! [`TelemetryRecorder`]: the messages of a [`Telemetry`](crate::simulation::Telemetry) run
+//! [`TelemetryRecorder`]: the messages of a [`Telemetry`](crate::telemetry::Telemetry) run
 //! into a bag, one topic per sensor, shaft and the state, named as the node publishes them in a
 //! namespace (`/` by default: `/accel/<sensor>`, `/tacho/<shaft>`, `/state`, `/faults`).
 
@@ -10,7 +10,7 @@ use super::BagError;
 use crate::msgs::{
     AccelerationBlock, FaultState, GearboxState, StringMsg, TachoPulses, VibrationIndicators,
 };
-use crate::simulation::TelemetryMessage;
+use crate::telemetry::TelemetryMessage;
 
 /// Records telemetry blocks into a bag directory.
 pub struct TelemetryRecorder {

@@ -21,17 +21,9 @@ use serde::Serialize;
 use super::{cdr, schema, BagError};
 use crate::msgs::RosMessage;
 
-/// Chunk compression.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Compression {
-    /// zstd (rosbag2's and the MCAP CLI's default).
-    #[default]
-    Zstd,
-    /// LZ4 frames: faster, larger.
-    Lz4,
-    /// Uncompressed chunks.
-    None,
-}
+/// Chunk compression: the parameter set's own type (`record_compression`), so the node's
+/// setting needs no translation.
+pub use crate::config::Compression;
 
 impl Compression {
     fn to_mcap(self) -> Option<mcap::Compression> {

@@ -19,7 +19,7 @@ use clap::{Args, Subcommand};
 use gearbox_sim::config::{ParamLayers, Params};
 use gearbox_sim::dataset::table::{Cell, Kind, SignalWriter, Table};
 use gearbox_sim::dataset::{hash_hex, Hasher, Matrix, RunSpec, Shard};
-use gearbox_sim::simulation::{Telemetry, TelemetryMessage};
+use gearbox_sim::telemetry::{Telemetry, TelemetryMessage};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -625,7 +625,7 @@ fn execute(
     let t = Instant::now();
     let wear_cycles = params.operating.wear_cycles;
     let (tables, wear) =
-        gearbox_sim::simulation::mesh_tables_and_wear(params, wear_cycles).map_err(run_err)?;
+        gearbox_sim::telemetry::mesh_tables_and_wear(params, wear_cycles).map_err(run_err)?;
     let mut tele = Telemetry::new(params, tables).map_err(run_err)?;
     let block = tele.block_duration();
     let transient_blocks = (matrix.transient_s / block - 1e-9).ceil().max(0.0) as u64;

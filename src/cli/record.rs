@@ -11,7 +11,7 @@ use std::sync::Arc;
 
 use gearbox_sim::config::Params;
 use gearbox_sim::gear::mesh::MeshTables;
-use gearbox_sim::simulation::{Telemetry, TelemetryMessage};
+use gearbox_sim::telemetry::{Telemetry, TelemetryMessage};
 
 use super::CliError;
 

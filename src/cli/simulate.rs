@@ -114,9 +114,9 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         settings.transient_periods,
         settings.record_periods
     );
-    let tables = gearbox_sim::simulation::mesh_tables(&params, wear)
+    let tables = gearbox_sim::telemetry::mesh_tables(&params, wear)
         .map_err(|e| CliError::Run(e.to_string()))?;
-    let mut sim = gearbox_sim::simulation::simulation(&params, tables.clone())
+    let mut sim = gearbox_sim::telemetry::faulted_simulation(&params, tables.clone())
         .map_err(|e| CliError::Run(e.to_string()))?;
     let run_err = |e: study::StudyError| CliError::Run(e.to_string());
     let started = Instant::now();

@@ -134,7 +134,7 @@ pub fn run(args: &SweepArgs) -> Result<(), CliError> {
         .wear_cycles
         .par_iter()
         .map(|&n| {
-            gearbox_sim::simulation::mesh_tables(&params, n)
+            gearbox_sim::telemetry::mesh_tables(&params, n)
                 .map_err(|e| CliError::Input(format!("--wear-cycles {n:e}: {e}")))
         })
         .collect::<Result<_, _>>()?;

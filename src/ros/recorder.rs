@@ -8,9 +8,9 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
 use crate::bag::telemetry::TelemetryRecorder;
-use crate::bag::writer::{BagOptions, Compression, QosProfile};
-use crate::config::{NodeParams, RecordCompression};
-use crate::simulation::TelemetryMessage;
+use crate::bag::writer::{BagOptions, QosProfile};
+use crate::config::NodeParams;
+use crate::telemetry::TelemetryMessage;
 
 /// Blocks the recorder may fall behind the publisher (2.56 s at defaults, ≈ 5 MB): beyond it
 /// a slow disk loses blocks from the recording (counted), never memory or the live stream.
@@ -193,11 +193,7 @@ fn recorder_loop(
                 let dir = Path::new(&settings.record_dir);
                 let path = bag_name(dir);
                 let options = BagOptions {
-                    compression: match settings.record_compression {
-                        RecordCompression::Zstd => Compression::Zstd,
-                        RecordCompression::Lz4 => Compression::Lz4,
-                        RecordCompression::None => Compression::None,
-                    },
+                    compression: settings.record_compression,
                     max_file_size: settings.record_split_size,
                     max_file_duration_ns: settings.record_split_duration.map(|s| (s * 1e9) as u64),
                     ..BagOptions::default()
@@ -262,7 +258,7 @@ fn recorder_loop(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::{ParamLayers, RecordCompression};
+    use crate::config::{Compression, ParamLayers};
 
     #[test]
     fn node_bags_carry_the_gearbox_description() {
@@ -274,7 +270,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("gearbox-sim-recorder-{}", std::process::id()));
         let mut node = params.node.clone();
         node.record_dir = dir.display().to_string();
-        node.record_compression = RecordCompression::None;
+        node.record_compression = Compression::None;
         let rec = Recorder::spawn(node, QosProfile::reliable(10)).unwrap();
         let record = crate::description::record(&layers, &params);
         rec.sender().control(Some(record.clone())).unwrap();

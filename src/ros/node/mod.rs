@@ -30,7 +30,7 @@ use crate::msgs::{
 use crate::ros::args::{DiscoveryRange, RosEnv, ServiceFlavour};
 use crate::ros::params::{raw_descriptor, LiveChange, NodeParameters};
 use crate::ros::recorder::{RecordSender, RecordState, Recorder};
-use crate::simulation::{
+use crate::telemetry::{
     fault_state, mesh_tables, place_bearing_defects, worn_out_fault, Telemetry, TelemetryMessage,
 };
 

@@ -1,7 +1,7 @@
-//! The simulation with its sensors (pure: no I/O, no threads, no clocks): the 24-DOF model
-//! advanced step by step, every accelerometer chain fed at the internal step, the tachometers,
-//! and the ground truth — as messages, one block at a time. The same driver serves the offline
-//! `simulate` command, the bags and the real-time node.
+//! The telemetry: the simulation with its sensors (pure: no I/O, no threads, no clocks): the
+//! 24-DOF model ([`Simulation`]) advanced step by step, every accelerometer chain fed at the
+//! internal step, the tachometers, and the ground truth — as messages, one block at a time. The
+//! same driver serves the offline `simulate` command, the bags and the real-time node.
 //!
 //! # Rates and times
 //! The internal step is set so that it divides the output sample period:
@@ -124,7 +124,7 @@ pub fn place_bearing_defects(faults: &FaultParams, sim: &Simulation) -> Vec<Bear
 }
 
 /// The simulation of `params` on `tables` ([`mesh_tables`]), with its bearing defects.
-pub fn simulation(params: &Params, tables: MeshTables) -> Result<Simulation, DynamicsError> {
+pub fn faulted_simulation(params: &Params, tables: MeshTables) -> Result<Simulation, DynamicsError> {
     let mut sim = Simulation::new(&params.gearbox_params(), tables);
     if !params.faults.bearings.is_empty() {
         let defects = placed_bearing_defects(params, &sim);
@@ -293,7 +293,7 @@ impl Telemetry {
     /// level, and sets the internal step to divide the output sample period.
     pub fn new(params: &Params, tables: MeshTables) -> Result<Self, TelemetryError> {
         let wear_cycles = tables.wear_cycles;
-        let mut sim = simulation(params, tables)?;
+        let mut sim = faulted_simulation(params, tables)?;
         let t = &params.telemetry;
         let nominal = sim.step_size();
         let decimation = ((1.0 / nominal) / t.sample_rate)
