@@ -59,5 +59,5 @@ pub mod plot;
 #[cfg(feature = "ros")]
 pub mod ros;
 pub mod sensor;
-pub mod telemetry;
 pub mod study;
+pub mod telemetry;

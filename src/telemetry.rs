@@ -124,7 +124,10 @@ pub fn place_bearing_defects(faults: &FaultParams, sim: &Simulation) -> Vec<Bear
 }
 
 /// The simulation of `params` on `tables` ([`mesh_tables`]), with its bearing defects.
-pub fn faulted_simulation(params: &Params, tables: MeshTables) -> Result<Simulation, DynamicsError> {
+pub fn faulted_simulation(
+    params: &Params,
+    tables: MeshTables,
+) -> Result<Simulation, DynamicsError> {
     let mut sim = Simulation::new(&params.gearbox_params(), tables);
     if !params.faults.bearings.is_empty() {
         let defects = placed_bearing_defects(params, &sim);

@@ -1,7 +1,8 @@
 //! Signal and nonlinear-dynamics analysis (pure: no files, threads or clocks).
 //!
-//! - [`spectrum`]: windowed one-sided amplitude spectrum in physical units, peaks, line and
-//!   sideband detection (mesh frequency, harmonics, shaft frequencies, f_m/q families).
+//! - [`spectrum`]: windowed one-sided amplitude spectrum in physical units and its peaks.
+//! - [`lines`]: line and sideband detection in a spectrum (mesh frequency, harmonics, shaft
+//!   frequencies, f_m/q families).
 //! - [`condition`]: a condition-monitoring report of one accelerometer signal.
 //! - [`synchronous`]: regular, residual and difference signals of a time-synchronous average;
 //!   NA4, M6A, M8A, energy ratio, the once-per-revolution event (which tooth).
@@ -24,6 +25,7 @@ pub mod classify;
 pub mod condition;
 pub mod envelope;
 pub mod indicators;
+pub mod lines;
 pub mod lyapunov;
 pub mod poincare;
 pub mod reference;
