@@ -39,18 +39,18 @@ pub(super) fn diagnostic_array(
     rec: &RecordState,
     realtime_factor: f64,
     measured: f64,
+    end_of_life: Option<&str>,
 ) -> DiagnosticArray {
     let published = stats.sim_published_ns.load(Ordering::Relaxed);
     let compute = stats.compute_ns.load(Ordering::Relaxed) as f64 * 1e-9;
     let computed = stats.sim_computed_ns.load(Ordering::Relaxed) as f64 * 1e-9;
     let misses = stats.deadline_misses.load(Ordering::Relaxed);
     let dropped = stats.dropped_blocks.load(Ordering::Relaxed);
-    let model_error = stats.model_error.lock().ok().and_then(|m| m.clone());
-    let end_of_life = stats.end_of_life.lock().ok().and_then(|m| m.clone());
+    let model_error = stats.model_error.get();
     let (level, message) = if let Some(e) = &model_error {
         (DiagnosticStatus::ERROR, format!("model stopped: {e}"))
-    } else if let Some(e) = &end_of_life {
-        (DiagnosticStatus::ERROR, e.clone())
+    } else if let Some(e) = end_of_life {
+        (DiagnosticStatus::ERROR, e.to_string())
     } else if rec.error.is_some() {
         (DiagnosticStatus::WARN, "recording failed".to_string())
     } else if rec.dropped_blocks > 0 {
@@ -143,15 +143,46 @@ pub(super) fn diagnostic_array(
                 ),
                 kv(
                     "numerical_health",
-                    model_error
-                        .clone()
-                        .unwrap_or_else(|| "ok (state finite)".into()),
+                    model_error.map_or("ok (state finite)", |e| e.as_str()),
                 ),
                 kv(
                     "end_of_life",
-                    end_of_life.unwrap_or_else(|| "no (gears within their wear limit)".into()),
+                    end_of_life.unwrap_or("no (gears within their wear limit)"),
                 ),
             ],
         }],
+    }
+}
+
+impl RunReport {
+    /// The report of a run that stopped for `stop` after `wall_s` seconds, from the counters.
+    pub(super) fn from_stats(
+        stop: StopReason,
+        stats: &Stats,
+        wall_s: f64,
+        recording: RecordState,
+    ) -> Self {
+        let lateness = stats.lateness_counts();
+        RunReport {
+            stop,
+            blocks_published: stats.blocks_published.load(Ordering::Relaxed),
+            deadline_misses: stats.deadline_misses.load(Ordering::Relaxed),
+            dropped_blocks: stats.dropped_blocks.load(Ordering::Relaxed),
+            simulated_s: stats.sim_published_ns.load(Ordering::Relaxed) as f64 * 1e-9,
+            wall_s,
+            publish_lateness_p99_s: p99(&lateness),
+            publish_lateness_max_s: stats.max_lateness_ns.load(Ordering::Relaxed) as f64 * 1e-9,
+            max_block_compute_s: stats.max_compute_ns.load(Ordering::Relaxed) as f64 * 1e-9,
+            max_block_publish_s: stats.max_publish_ns.load(Ordering::Relaxed) as f64 * 1e-9,
+            min_block_lead_s: match stats.min_lead_ns.load(Ordering::Relaxed) {
+                i64::MAX => 0.0,
+                l => l as f64 * 1e-9,
+            },
+            refused_requests: stats.refused_requests.load(Ordering::Relaxed),
+            indicators_published: stats.indicators_published.load(Ordering::Relaxed),
+            indicator_dropped_blocks: stats.indicator_dropped_blocks.load(Ordering::Relaxed),
+            indicator_busy_s: stats.indicator_busy_ns.load(Ordering::Relaxed) as f64 * 1e-9,
+            recording,
+        }
     }
 }

@@ -7,7 +7,7 @@
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, AtomicI64, AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use futures::StreamExt;
@@ -121,10 +121,12 @@ fn ros_err(e: impl std::fmt::Debug) -> NodeError {
 }
 
 mod diagnostics;
+mod services;
 mod topics;
 mod workers;
 
 use diagnostics::*;
+use services::*;
 use topics::*;
 use workers::*;
 
@@ -152,76 +154,8 @@ pub fn run(settings: NodeSettings, mut log: impl FnMut(&str)) -> Result<RunRepor
         ServiceFlavour::FastDds => ServiceMapping::Enhanced,
         ServiceFlavour::Cyclone => ServiceMapping::Cyclone,
     };
-    let service_qos = ros2_client::QosProfile::publisher_default()
-        .reliability_reliable(WhenFull::DEFAULT)
-        .durability(Durability::Volatile)
-        .history(History::KeepLast { depth: 1000 });
-    macro_rules! server {
-        ($name:literal, $ty:literal, $req:ty, $resp:ty) => {
-            node.create_server::<$req, $resp>(
-                mapping,
-                &Name::parse(&format!("{fqn}/{}", $name))
-                    .map_err(|e| NodeError::Setup(format!("service name: {e:?}")))?,
-                &ServiceTypeName::new("rcl_interfaces", $ty),
-                service_qos.clone(),
-                service_qos.clone(),
-            )
-            .map_err(ros_err)?
-        };
-    }
-    let get_server = server!(
-        "get_parameters",
-        "GetParameters",
-        rcl_interfaces::GetParametersRequest,
-        rcl_interfaces::GetParametersResponse
-    );
-    let types_server = server!(
-        "get_parameter_types",
-        "GetParameterTypes",
-        rcl_interfaces::GetParameterTypesRequest,
-        rcl_interfaces::GetParameterTypesResponse
-    );
-    let set_server = server!(
-        "set_parameters",
-        "SetParameters",
-        rcl_interfaces::SetParametersRequest,
-        rcl_interfaces::SetParametersResponse
-    );
-    let atomic_server = server!(
-        "set_parameters_atomically",
-        "SetParametersAtomically",
-        rcl_interfaces::SetParametersRequest,
-        rcl_interfaces::SetParametersAtomicallyResponse
-    );
-    let list_server = server!(
-        "list_parameters",
-        "ListParameters",
-        rcl_interfaces::ListParametersRequest,
-        rcl_interfaces::ListParametersResponse
-    );
-    let describe_server = server!(
-        "describe_parameters",
-        "DescribeParameters",
-        rcl_interfaces::DescribeParametersRequest,
-        rcl_interfaces::DescribeParametersResponse
-    );
-    let events_topic = context.get_parameter_events_topic();
-    let events: Publisher<raw::ParameterEvent> = node
-        .create_publisher(&events_topic, None)
-        .map_err(ros_err)?;
-    let diag_qos = ros2_client::QosProfile::publisher_default()
-        .reliability_reliable(WhenFull::DEFAULT)
-        .history(History::KeepLast { depth: 10 });
-    let diag_topic = make_topic(
-        &mut node,
-        "/diagnostics",
-        "diagnostic_msgs",
-        "DiagnosticArray",
-        &diag_qos,
-    )?;
-    let diagnostics: Publisher<DiagnosticArray> = node
-        .create_publisher(&diag_topic, Some(diag_qos.clone()))
-        .map_err(ros_err)?;
+    let servers = ParameterServers::create(&mut node, &fqn, mapping)?;
+    let main_pubs = MainPublishers::create(&mut node, &context, &settings)?;
     let pubs = make_publishers(&mut node, &settings, realtime_factor)?;
     let indicators = if settings.params.node.indicator_rate_hz > 0.0 {
         let live = LiveIndicators::new(
@@ -234,23 +168,6 @@ pub fn run(settings: NodeSettings, mut log: impl FnMut(&str)) -> Result<RunRepor
     } else {
         None
     };
-    // `gearbox_description` (std_msgs/msg/String, reliable, transient local, keep last 1, like
-    // `robot_description`): published at start and whenever a set changes its text.
-    let description_qos = ros2_client::QosProfile::publisher_default()
-        .durability(Durability::TransientLocal)
-        .history(History::KeepLast { depth: 1 })
-        .reliability_reliable(WhenFull::Wait(Duration::from_millis(2)));
-    let description_name = full_topic(&settings.namespace, "gearbox_description", &settings.remaps);
-    let description_topic = make_topic(
-        &mut node,
-        &description_name,
-        "std_msgs",
-        "String",
-        &description_qos,
-    )?;
-    let description: Publisher<StringMsg> = node
-        .create_publisher(&description_topic, Some(description_qos.clone()))
-        .map_err(ros_err)?;
     let logger = node.logging_handle();
 
     // The simulation, with stamps in ROS (wall-clock) time from the first block's start.
@@ -278,7 +195,7 @@ pub fn run(settings: NodeSettings, mut log: impl FnMut(&str)) -> Result<RunRepor
     let stop = Arc::new(AtomicBool::new(false));
     let stats = Arc::new(Stats::new());
     let (cmd_tx, cmd_rx) = mpsc::sync_channel::<LiveChange>(COMMAND_QUEUE);
-    let (notes_tx, notes_rx) = mpsc::sync_channel::<String>(NOTE_QUEUE);
+    let (notes_tx, notes_rx) = mpsc::sync_channel::<SimNote>(NOTE_QUEUE);
     let (block_tx, block_rx) = mpsc::sync_channel::<Block>(QUEUE_BLOCKS);
     // At most one build in flight, one answer each.
     let (build_tx, build_rx) = mpsc::sync_channel::<BuildRequest>(1);
@@ -385,192 +302,34 @@ pub fn run(settings: NodeSettings, mut log: impl FnMut(&str)) -> Result<RunRepor
         .build()
         .map_err(|e| NodeError::Setup(format!("async runtime: {e}")))?;
     let spinner = node.spinner().map_err(ros_err)?;
-    let sim_done = || sim_thread.is_finished();
+    let main_loop = MainLoop {
+        servers: &servers,
+        desk: ParameterDesk {
+            parameters,
+            commands: cmd_tx,
+            record: recorder.sender(),
+            recording: &recording,
+            events: &main_pubs.events,
+            logger: &logger,
+            fqn: &fqn,
+        },
+        description: &main_pubs.description,
+        diagnostics: &main_pubs.diagnostics,
+        stats: &stats,
+        recorder: &recorder,
+        notes: notes_rx,
+        logger: &logger,
+        realtime_factor,
+        end_of_life: params.node.end_of_life,
+    };
     let stop_reason = runtime.block_on(async {
-      let spin = tokio::spawn(spinner.spin());
-      let reason = async {
-        let mut get_s = get_server.receive_request_stream();
-        let mut types_s = types_server.receive_request_stream();
-        let mut set_s = set_server.receive_request_stream();
-        let mut atomic_s = atomic_server.receive_request_stream();
-        let mut list_s = list_server.receive_request_stream();
-        let mut describe_s = describe_server.receive_request_stream();
-        let mut tick = tokio::time::interval(Duration::from_secs(1));
-        let mut poll = tokio::time::interval(Duration::from_millis(20));
-        let (mut sigint, mut sigterm) = match (
-            tokio::signal::unix::signal(tokio::signal::unix::SignalKind::interrupt()),
-            tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()),
-        ) {
-            (Ok(a), Ok(b)) => (a, b),
-            _ => return StopReason::ModelError("cannot install the SIGINT/SIGTERM handlers".into()),
-        };
-        let mut last = (Instant::now(), 0u64);
-        let mut eol_reported: Option<String> = None;
-        let end_of_life = params.node.end_of_life;
-        let record_tx = recorder.sender();
-        // A set is validated on a copy, handed to its thread (bounded: a full queue refuses
-        // the set, "try again"), and only then kept.
-        let apply = |parameters: &mut NodeParameters, name: &str, value: ParameterValue| -> raw::SetParametersResult {
-            let refused = |reason: String| raw::SetParametersResult { successful: false, reason };
-            let mut trial = parameters.clone();
-            let change = match trial.set(name, value) {
-                Ok(c) => c,
-                Err(reason) => return refused(reason),
-            };
-            let handed = match change {
-                Some(LiveChange::Record(on)) => record_tx
-                    .control(on.then(|| trial.description_record()))
-                    .map(|()| recording.store(on, Ordering::Relaxed)),
-                Some(c) => cmd_tx.try_send(c).map_err(|e| match e {
-                    mpsc::TrySendError::Full(_) => format!(
-                        "the simulation has {COMMAND_QUEUE} changes waiting; try again"
-                    ),
-                    mpsc::TrySendError::Disconnected(_) => "the simulation has stopped".to_string(),
-                }),
-                None => Ok(()),
-            };
-            if let Err(reason) = handed {
-                return refused(reason);
-            }
-            *parameters = trial;
-            ros2_client::rosout!(
-                logger,
-                ros2_client::ros2::LogLevel::Info,
-                "parameter {} set to {:?}",
-                name,
-                parameters.get(name)
-            );
-            let _ = events.publish(raw::ParameterEvent {
-                stamp: ros2_client::builtin_interfaces::Time::now(),
-                node: fqn.clone(),
-                new_parameters: vec![],
-                changed_parameters: vec![raw::Parameter { name: name.to_string(), value: parameters.get(name).into() }],
-                deleted_parameters: vec![],
-            });
-            raw::SetParametersResult { successful: true, reason: String::new() }
-        };
-        // The description's text, rebuilt after every set (`stale`), published when it changed.
-        let (mut described, mut stale) = (String::new(), true);
-        loop {
-            if std::mem::take(&mut stale) {
-                let text = parameters.description_text();
-                if text != described {
-                    let _ = description.publish(StringMsg { data: text.clone() });
-                    described = text;
-                }
-            }
-            tokio::select! {
-                Some(r) = get_s.next() => if let Ok((id, req)) = r {
-                    let values = req.names.iter().map(|n| raw::ParameterValue::from(parameters.get(n))).collect();
-                    let _ = get_server.async_send_response(id, rcl_interfaces::GetParametersResponse { values }).await;
-                } else {
-                    // Undecodable (malformed, truncated, the wrong type): counted, never answered.
-                    stats.refused_requests.fetch_add(1, Ordering::Relaxed);
-                },
-                Some(r) = types_s.next() => if let Ok((id, req)) = r {
-                    let values = req.names.iter().map(|n| parameters.describe(n).ptype).collect();
-                    let _ = types_server.async_send_response(id, rcl_interfaces::GetParameterTypesResponse { values }).await;
-                } else {
-                    // Undecodable (malformed, truncated, the wrong type): counted, never answered.
-                    stats.refused_requests.fetch_add(1, Ordering::Relaxed);
-                },
-                Some(r) = set_s.next() => if let Ok((id, req)) = r {
-                    let results = req.parameter.iter().map(|p| {
-                        let p = ros2_client::Parameter::from(p.clone());
-                        apply(&mut parameters, &p.name, p.value)
-                    }).collect();
-                    let _ = set_server.async_send_response(id, rcl_interfaces::SetParametersResponse { results }).await;
-                    stale = true;
-                } else {
-                    // Undecodable (malformed, truncated, the wrong type): counted, never answered.
-                    stats.refused_requests.fetch_add(1, Ordering::Relaxed);
-                },
-                Some(r) = atomic_s.next() => if let Ok((id, req)) = r {
-                    // All or nothing: validate every one on a copy first.
-                    let mut trial = parameters.clone();
-                    let mut result = raw::SetParametersResult { successful: true, reason: String::new() };
-                    for p in &req.parameter {
-                        let p = ros2_client::Parameter::from(p.clone());
-                        if let Err(reason) = trial.set(&p.name, p.value) {
-                            result = raw::SetParametersResult { successful: false, reason };
-                            break;
-                        }
-                    }
-                    if result.successful {
-                        for p in &req.parameter {
-                            let p = ros2_client::Parameter::from(p.clone());
-                            let r = apply(&mut parameters, &p.name, p.value);
-                            if !r.successful { result = r; break; }
-                        }
-                    }
-                    let _ = atomic_server.async_send_response(id, rcl_interfaces::SetParametersAtomicallyResponse { result }).await;
-                    stale = true;
-                } else {
-                    // Undecodable (malformed, truncated, the wrong type): counted, never answered.
-                    stats.refused_requests.fetch_add(1, Ordering::Relaxed);
-                },
-                Some(r) = list_s.next() => if let Ok((id, req)) = r {
-                    let (names, prefixes) = parameters.list(&req.prefixes, req.depth);
-                    let _ = list_server.async_send_response(id, rcl_interfaces::ListParametersResponse {
-                        result: rcl_interfaces::ListParametersResult { names, prefixes },
-                    }).await;
-                } else {
-                    // Undecodable (malformed, truncated, the wrong type): counted, never answered.
-                    stats.refused_requests.fetch_add(1, Ordering::Relaxed);
-                },
-                Some(r) = describe_s.next() => if let Ok((id, req)) = r {
-                    let values = req.names.iter().map(|n| raw_descriptor(&parameters.describe(n))).collect();
-                    let _ = describe_server.async_send_response(id, rcl_interfaces::DescribeParametersResponse { values }).await;
-                } else {
-                    // Undecodable (malformed, truncated, the wrong type): counted, never answered.
-                    stats.refused_requests.fetch_add(1, Ordering::Relaxed);
-                },
-                _ = tick.tick() => {
-                    let now = Instant::now();
-                    let published = stats.sim_published_ns.load(Ordering::Relaxed);
-                    let wall = now.duration_since(last.0).as_secs_f64();
-                    let measured = if wall > 0.0 { (published.saturating_sub(last.1)) as f64 * 1e-9 / wall } else { 0.0 };
-                    last = (now, published);
-                    let _ = diagnostics.publish(diagnostic_array(&fqn, &stats, &recorder.state(), realtime_factor, measured));
-                },
-                _ = poll.tick() => {
-                    // What the simulation thread had to say, logged here (never on its thread).
-                    while let Ok(n) = notes_rx.try_recv() {
-                        eprintln!("gearbox_sim: {n}");
-                        ros2_client::rosout!(logger, ros2_client::ros2::LogLevel::Warn, "{}", n);
-                    }
-                    // The end of life, once: ERROR on /rosout and at once on /diagnostics.
-                    let eol = stats.end_of_life.lock().ok().and_then(|m| m.clone());
-                    if eol != eol_reported {
-                        if let Some(m) = &eol {
-                            eprintln!("gearbox_sim: ERROR: {m}");
-                            ros2_client::rosout!(logger, ros2_client::ros2::LogLevel::Error, "{}", m);
-                        }
-                        let _ = diagnostics.publish(diagnostic_array(&fqn, &stats, &recorder.state(), realtime_factor, 0.0));
-                        eol_reported = eol.clone();
-                    }
-                    if sim_done() {
-                        // Let the publisher drain the queue first.
-                        while !pub_thread.is_finished() {
-                            tokio::time::sleep(Duration::from_millis(5)).await;
-                        }
-                        let e = stats.model_error.lock().ok().and_then(|m| m.clone());
-                        return match (e, eol) {
-                            (Some(e), _) => StopReason::ModelError(e),
-                            (None, Some(m)) if end_of_life == EndOfLife::Stop => StopReason::EndOfLife(m),
-                            _ => StopReason::Duration,
-                        };
-                    }
-                },
-                _ = sigint.recv() => return StopReason::Signal("SIGINT"),
-                _ = sigterm.recv() => return StopReason::Signal("SIGTERM"),
-            }
-        }
-      }
-      .await;
-      node.stop_spinner();
-      let _ = tokio::time::timeout(Duration::from_millis(500), spin).await;
-      reason
+        let spin = tokio::spawn(spinner.spin());
+        let reason = main_loop
+            .run(|| sim_thread.is_finished(), || pub_thread.is_finished())
+            .await;
+        node.stop_spinner();
+        let _ = tokio::time::timeout(Duration::from_millis(500), spin).await;
+        reason
     });
     stop.store(true, Ordering::Relaxed);
     let _ = sim_thread.join();
@@ -581,7 +340,6 @@ pub fn run(settings: NodeSettings, mut log: impl FnMut(&str)) -> Result<RunRepor
     }
     let _ = builder_thread.join();
     let recording = recorder.finish();
-    let lateness = stats.lateness_counts();
     if let StopReason::ModelError(e) = &stop_reason {
         ros2_client::rosout!(
             logger,
@@ -590,27 +348,12 @@ pub fn run(settings: NodeSettings, mut log: impl FnMut(&str)) -> Result<RunRepor
             e
         );
     }
-    Ok(RunReport {
-        stop: stop_reason,
-        blocks_published: stats.blocks_published.load(Ordering::Relaxed),
-        deadline_misses: stats.deadline_misses.load(Ordering::Relaxed),
-        dropped_blocks: stats.dropped_blocks.load(Ordering::Relaxed),
-        simulated_s: stats.sim_published_ns.load(Ordering::Relaxed) as f64 * 1e-9,
-        wall_s: started.elapsed().as_secs_f64(),
-        publish_lateness_p99_s: p99(&lateness),
-        publish_lateness_max_s: stats.max_lateness_ns.load(Ordering::Relaxed) as f64 * 1e-9,
-        max_block_compute_s: stats.max_compute_ns.load(Ordering::Relaxed) as f64 * 1e-9,
-        max_block_publish_s: stats.max_publish_ns.load(Ordering::Relaxed) as f64 * 1e-9,
-        min_block_lead_s: match stats.min_lead_ns.load(Ordering::Relaxed) {
-            i64::MAX => 0.0,
-            l => l as f64 * 1e-9,
-        },
-        refused_requests: stats.refused_requests.load(Ordering::Relaxed),
-        indicators_published: stats.indicators_published.load(Ordering::Relaxed),
-        indicator_dropped_blocks: stats.indicator_dropped_blocks.load(Ordering::Relaxed),
-        indicator_busy_s: stats.indicator_busy_ns.load(Ordering::Relaxed) as f64 * 1e-9,
+    Ok(RunReport::from_stats(
+        stop_reason,
+        &stats,
+        started.elapsed().as_secs_f64(),
         recording,
-    })
+    ))
 }
 
 #[cfg(test)]

@@ -152,3 +152,60 @@ pub(super) fn make_indicator_publishers(
     }
     Ok(out)
 }
+
+/// The main thread's publishers: `/parameter_events`, `/diagnostics` and
+/// `gearbox_description`.
+pub(super) struct MainPublishers {
+    pub(super) events: Publisher<raw::ParameterEvent>,
+    pub(super) diagnostics: Publisher<DiagnosticArray>,
+    pub(super) description: Publisher<StringMsg>,
+}
+
+impl MainPublishers {
+    pub(super) fn create(
+        node: &mut Node,
+        context: &Context,
+        settings: &NodeSettings,
+    ) -> Result<Self, NodeError> {
+        let events_topic = context.get_parameter_events_topic();
+        let events: Publisher<raw::ParameterEvent> = node
+            .create_publisher(&events_topic, None)
+            .map_err(ros_err)?;
+        let diag_qos = ros2_client::QosProfile::publisher_default()
+            .reliability_reliable(WhenFull::DEFAULT)
+            .history(History::KeepLast { depth: 10 });
+        let diag_topic = make_topic(
+            node,
+            "/diagnostics",
+            "diagnostic_msgs",
+            "DiagnosticArray",
+            &diag_qos,
+        )?;
+        let diagnostics: Publisher<DiagnosticArray> = node
+            .create_publisher(&diag_topic, Some(diag_qos.clone()))
+            .map_err(ros_err)?;
+        // `gearbox_description` (std_msgs/msg/String, reliable, transient local, keep last 1, like
+        // `robot_description`): published at start and whenever a set changes its text.
+        let description_qos = ros2_client::QosProfile::publisher_default()
+            .durability(Durability::TransientLocal)
+            .history(History::KeepLast { depth: 1 })
+            .reliability_reliable(WhenFull::Wait(Duration::from_millis(2)));
+        let description_name =
+            full_topic(&settings.namespace, "gearbox_description", &settings.remaps);
+        let description_topic = make_topic(
+            node,
+            &description_name,
+            "std_msgs",
+            "String",
+            &description_qos,
+        )?;
+        let description: Publisher<StringMsg> = node
+            .create_publisher(&description_topic, Some(description_qos.clone()))
+            .map_err(ros_err)?;
+        Ok(Self {
+            events,
+            diagnostics,
+            description,
+        })
+    }
+}

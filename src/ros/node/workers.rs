@@ -23,13 +23,22 @@ pub(super) struct SimChannels {
     pub(super) build_tx: SyncSender<BuildRequest>,
     pub(super) built_rx: Receiver<Built>,
     /// Lines for the log (stderr and /rosout), written by the main thread: the real-time
-    /// thread never writes to stderr itself. Dropped and counted when full.
-    pub(super) notes: SyncSender<String>,
+    /// thread never writes to stderr itself. A log line is dropped and counted when the queue
+    /// is full; an end-of-life change waits for room (retried each block, never lost).
+    pub(super) notes: SyncSender<SimNote>,
+}
+
+/// What the simulation thread tells the main thread.
+pub(super) enum SimNote {
+    /// A line for the log.
+    Log(String),
+    /// The end of life reached ([`EndOfLifeReached::message`]) or ended (`None`: a new gear).
+    EndOfLife(Option<String>),
 }
 
 /// Sends a note for the log without blocking; a full queue drops it (counted).
-fn note(notes: &SyncSender<String>, stats: &Stats, text: String) {
-    if notes.try_send(text).is_err() {
+fn note(notes: &SyncSender<SimNote>, stats: &Stats, text: String) {
+    if notes.try_send(SimNote::Log(text)).is_err() {
         stats.dropped_notes.fetch_add(1, Ordering::Relaxed);
     }
 }
@@ -107,12 +116,10 @@ pub(super) struct Stats {
     pub(super) lateness: Box<[AtomicU64]>,
     /// Notes of the simulation thread dropped because the log queue was full.
     pub(super) dropped_notes: AtomicU64,
-    pub(super) model_error: Mutex<Option<String>>,
+    /// Why the model stopped, set once by the simulation thread as it stops (no lock).
+    pub(super) model_error: OnceLock<String>,
     /// Parameter-service requests that could not be decoded.
     pub(super) refused_requests: AtomicU64,
-    /// Set when a gear reached its wear limit ([`EndOfLifeReached::message`]). This and
-    /// `model_error` are the only locks the simulation thread takes, each once per event.
-    pub(super) end_of_life: Mutex<Option<String>>,
 }
 
 impl Stats {
@@ -135,9 +142,8 @@ impl Stats {
             max_lateness_ns: zero(),
             lateness: (0..=LATENESS_BINS).map(|_| zero()).collect(),
             dropped_notes: zero(),
-            model_error: Mutex::new(None),
+            model_error: OnceLock::new(),
             refused_requests: zero(),
-            end_of_life: Mutex::new(None),
         }
     }
 
@@ -187,6 +193,8 @@ pub(super) fn sim_loop(
     let mut in_flight = false;
     // The wear limit once reached (the wear level stays at or below it) and its ground truth.
     let mut worn: Option<(f64, Fault)> = None;
+    // An end-of-life change the main thread has not taken yet (sent when the queue has room).
+    let mut end_of_life_note: Option<Option<String>> = None;
     let mut last_block = false;
     let mut index = 0u64;
     let z1 = params.gear.z1 as f64;
@@ -240,7 +248,7 @@ pub(super) fn sim_loop(
                 // of life.
                 if worn.as_ref().is_some_and(|(l, _)| built.wear < *l) {
                     worn = None;
-                    set_end_of_life(&stats, None);
+                    end_of_life_note = Some(None);
                     let mut state = tele.faults().clone();
                     state.faults.retain(|f| f.kind != "worn_out");
                     tele.set_faults(state);
@@ -252,7 +260,7 @@ pub(super) fn sim_loop(
                 state.faults.push(eol.fault.clone());
                 tele.set_faults(state);
                 worn = Some((eol.cycles, eol.fault));
-                set_end_of_life(&stats, Some(eol.message));
+                end_of_life_note = Some(Some(eol.message));
                 last_block = params.node.end_of_life == EndOfLife::Stop;
             }
             if built.faults != effective_faults {
@@ -277,6 +285,13 @@ pub(super) fn sim_loop(
                 effective_faults = built.faults;
             }
             in_flight = false;
+        }
+        if let Some(m) = end_of_life_note.take() {
+            if let Err(mpsc::TrySendError::Full(SimNote::EndOfLife(m))) =
+                notes.try_send(SimNote::EndOfLife(m))
+            {
+                end_of_life_note = Some(m);
+            }
         }
         // The ageing stops at the limit (and goes on from a new gear).
         if wear_rate > 0.0 && worn.is_none() {
@@ -310,9 +325,7 @@ pub(super) fn sim_loop(
         let t0 = Instant::now();
         let mut messages = Vec::with_capacity(tele.sensor_names().count() + 3);
         if let Err(e) = tele.next_block(&mut messages) {
-            if let Ok(mut m) = stats.model_error.lock() {
-                *m = Some(e.to_string());
-            }
+            let _ = stats.model_error.set(e.to_string());
             break;
         }
         let sim_end = tele.simulation().time();
@@ -338,11 +351,9 @@ pub(super) fn sim_loop(
             break;
         }
     }
-}
-
-pub(super) fn set_end_of_life(stats: &Stats, message: Option<String>) {
-    if let Ok(mut m) = stats.end_of_life.lock() {
-        *m = message;
+    // Stopping: the thread may wait now (the main thread reads the notes until it ends).
+    if let Some(m) = end_of_life_note {
+        let _ = notes.send(SimNote::EndOfLife(m));
     }
 }
 
