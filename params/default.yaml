@@ -1,7 +1,7 @@
 # gearbox-sim default parameters, in the ROS 2 parameter-file form.
 #
 # Every key carries its unit in its name (mm, um, deg, rpm, ...); the code converts them to SI
-# once, in src/config.rs. A params file given with --params-file only needs the keys it changes:
+# once, in src/config/. A params file given with --params-file only needs the keys it changes:
 # it is layered over this file, then --set name=value overrides are applied, and the result is
 # validated as a whole.
 #
