@@ -194,8 +194,9 @@ mod tests {
         // FTF / f_s must be the cage speed the roller-by-roller bearing model turns its cage at
         // (dynamics::bearing::cage_speed_ratio), for both default bearing sizes; bit for bit
         // up to one rounding of the different operation order.
-        let p = crate::config::load(None, &[]).expect("defaults validate");
-        for b in &p.dynamics.bearings {
+        // The default bearing sizes (dynamics::fixtures, held equal to params/default.yaml by
+        // a config test): the core's tests never import config.
+        for b in &crate::dynamics::fixtures::bearings() {
             let g = BearingGeometry::new(
                 b.rollers,
                 b.roller_diameter,
