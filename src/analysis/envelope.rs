@@ -72,7 +72,7 @@ impl RealFft {
     pub(crate) fn inverse(&self, spec: &[Complex<f64>]) -> Vec<f64> {
         let mut s = spec.to_vec();
         s[0].im = 0.0;
-        if self.n % 2 == 0 {
+        if self.n.is_multiple_of(2) {
             let last = s.len() - 1;
             s[last].im = 0.0;
         }
@@ -97,14 +97,18 @@ impl RealFft {
         (b, h): (&mut [f64], &mut [f64]),
     ) {
         let last = spec.len() - 1;
-        let nyq = if self.n % 2 == 0 { last } else { usize::MAX };
+        let nyq = if self.n.is_multiple_of(2) {
+            last
+        } else {
+            usize::MAX
+        };
         let scale = 1.0 / self.n as f64;
         let zero = Complex::new(0.0, 0.0);
         for (k, (d, &c)) in buf.iter_mut().zip(spec).enumerate() {
             *d = if keep(k) { c } else { zero };
         }
         buf[0].im = 0.0;
-        if self.n % 2 == 0 {
+        if self.n.is_multiple_of(2) {
             buf[last].im = 0.0;
         }
         self.inv
@@ -137,7 +141,7 @@ impl RealFft {
         spec: &[Complex<f64>],
         keep: impl Fn(usize) -> bool,
     ) -> (Vec<f64>, Vec<f64>) {
-        let nyq = if self.n % 2 == 0 {
+        let nyq = if self.n.is_multiple_of(2) {
             self.n / 2
         } else {
             usize::MAX

@@ -181,7 +181,7 @@ impl SpectrumAnalyzer {
             .expect("buffers were made by the plan, so their lengths match");
         let two_over = 2.0 / self.window_sum;
         for (k, (a, c)) in out.iter_mut().zip(&self.output).enumerate() {
-            let edge = k == 0 || (self.n % 2 == 0 && k == self.n / 2);
+            let edge = k == 0 || (self.n.is_multiple_of(2) && k == self.n / 2);
             // |c| as √(re² + im²): `hypot` guards against an overflow no finite signal of
             // sane size reaches, at ~5× the cost per bin.
             *a = (c.re * c.re + c.im * c.im).sqrt() * if edge { 0.5 * two_over } else { two_over };
@@ -325,7 +325,7 @@ pub fn naive_amplitude(signal: &[f64], window: Window) -> Vec<f64> {
                 re += wi * x * ph.cos();
                 im += wi * x * ph.sin();
             }
-            let edge = k == 0 || (n % 2 == 0 && k == n / 2);
+            let edge = k == 0 || (n.is_multiple_of(2) && k == n / 2);
             (re * re + im * im).sqrt() * if edge { 1.0 } else { 2.0 } / sum
         })
         .collect()

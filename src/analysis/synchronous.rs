@@ -50,7 +50,7 @@ pub struct TsaSignals {
 
 /// What an order k of a gear with `teeth` teeth is.
 fn is_mesh(k: usize, teeth: usize) -> bool {
-    k > 0 && k % teeth == 0
+    k > 0 && k.is_multiple_of(teeth)
 }
 
 fn is_first_sideband(k: usize, teeth: usize) -> bool {

@@ -114,7 +114,7 @@ fn record_test_loop(args: &RecordTestLoopArgs) -> Result<(), CliError> {
         let t = 1_000_000_000 + i * 1_000_000;
         w.write(id, t, t, &test_block(i)).map_err(bag_error)?;
         i += 1;
-        if i % 100 == 0 {
+        if i.is_multiple_of(100) {
             w.flush().map_err(bag_error)?;
             let _ = writeln!(out, "flushed {i}");
             let _ = out.flush();
