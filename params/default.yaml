@@ -226,6 +226,12 @@ gearbox_sim:
     # = 0.16 s at 51.2 kHz: 6.25 Hz resolution; raise it below ~1500 r/min to resolve the sidebands).
     indicator_rate_hz: 10.0
     indicator_window_samples: 8192
+    # Live Foxglove view: a Foxglove WebSocket server (foxglove.sdk.v1) advertising every topic the
+    # node publishes with its ros2msg schema and CDR, as foxglove_bridge does; open
+    # ws://127.0.0.1:<port> in Foxglove (layout: foxglove/gearbox-sim.json). 0 = off; 8765 is
+    # foxglove_bridge's port. `gearbox-sim run --foxglove [ADDR:]PORT` sets both keys.
+    foxglove_port: 0
+    foxglove_address: "127.0.0.1"
     # QoS reliability of the accel/, tacho/ and state publishers: "reliable" (matches reliable
     # and best-effort readers) or "best_effort" (ROS 2 sensor-data profile; best-effort readers only).
     sensor_reliability: "reliable"

@@ -86,9 +86,10 @@ fn split_args() -> (Vec<String>, ()) {
 #[cfg(feature = "ros")]
 fn run_node(args: &cli::run::RunArgs, ros: &RosArgs) -> Result<(), cli::CliError> {
     // rustdds logs a warning per large datagram: keep its log at error unless RUST_LOG says
-    // (ros2_client::node only reports, at exit, that the spinner it stops has already gone).
+    // (ros2_client::node only reports, at exit, that the spinner it stops has already gone;
+    // tracing::span is ros2-client's instrumented rosout calls echoed as log records).
     let _ = env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(
-        "warn,rustdds=error,rustdds::network=off,ros2_client=error,ros2_client::node=off",
+        "warn,rustdds=error,rustdds::network=off,ros2_client=error,ros2_client::node=off,tracing::span=off",
     ))
     .try_init();
     // A file-size limit (RLIMIT_FSIZE) must fail the recording's writes (EFBIG, handled like a

@@ -1517,3 +1517,310 @@ fn indicator_topics_stream_at_their_rate_and_equal_analyze_on_the_same_window() 
         "bearing1 BPFO envelope",
     );
 }
+
+/// The python with the Foxglove WebSocket client's packages (websockets, numpy,
+/// mcap-ros2-support).
+fn foxglove_python() -> Option<PathBuf> {
+    common::python_with(
+        "websockets, numpy, mcap_ros2",
+        "Foxglove client (websockets, numpy, mcap-ros2-support)",
+    )
+}
+
+/// Runs tests/interop/foxglove_client.py: (exit code, its JSON).
+fn foxglove_client(py: &Path, args: &[String]) -> (i32, Value) {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/interop/foxglove_client.py");
+    let out = Command::new(py).arg(script).args(args).output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let json: Value = serde_json::from_str(stdout.trim()).unwrap_or_else(|e| {
+        panic!(
+            "foxglove client {args:?} printed no JSON ({e}):\n{stdout}\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    });
+    (out.status.code().unwrap_or(-1), json)
+}
+
+/// A loopback port nothing listens on now.
+fn free_port() -> u16 {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    l.local_addr().unwrap().port()
+}
+
+/// `--foxglove 127.0.0.1:PORT`: a client speaking the Foxglove WebSocket protocol (Python `websockets`,
+/// tests/interop/foxglove_client.py) finds every topic the node publishes advertised with its
+/// ros2msg schema and CDR encoding, as foxglove_bridge does; it decodes them with the
+/// advertised schemas alone, at their rates; its acceleration blocks are the node's recording
+/// bit for bit (check_node_samples.py). Meanwhile one client vanishes mid-stream (TCP abort
+/// after 2 s) and another subscribes to everything and never reads: the node misses no
+/// deadline, drops no block and the view drops no batch. Every topic and field the shipped
+/// layout (foxglove/gearbox-sim.json) plots is advertised and in its message definition.
+#[test]
+fn foxglove_view_advertises_every_topic_and_a_vanished_client_costs_the_node_nothing() {
+    let Some(py) = foxglove_python() else { return };
+    let _one = serial();
+    let domain = 141;
+    let port = free_port();
+    let rec_dir = common::tmp("node-rec-foxglove");
+    let _ = std::fs::remove_dir_all(&rec_dir);
+    let report = common::tmp("node-foxglove-report.json");
+    let address = format!("127.0.0.1:{port}");
+    let node = NodeProc::start(
+        domain,
+        &[
+            "run",
+            "--duration",
+            "14",
+            "--foxglove",
+            &address,
+            "--report-json",
+            report.to_str().unwrap(),
+            "--ros-args",
+            "-p",
+            "record:=true",
+            "-p",
+            &format!("record_dir:={}", rec_dir.display()),
+        ],
+        &[],
+    );
+    assert!(
+        node.log()
+            .contains(&format!("foxglove view on ws://{address}")),
+        "{}",
+        node.log()
+    );
+    let url = format!("ws://{address}");
+    let spawn = |args: Vec<String>| {
+        let py = py.clone();
+        std::thread::spawn(move || foxglove_client(&py, &args))
+    };
+    let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+    let vanishing = spawn(s(&[&url, "--duration", "10", "--abort-after", "2"]));
+    let stalled = spawn(s(&[&url, "--duration", "8", "--stall"]));
+    let npz = common::tmp("node-foxglove.npz");
+    let (code, v) = foxglove_client(
+        &py,
+        &s(&[
+            &url,
+            "--duration",
+            "8",
+            "--samples-out",
+            npz.to_str().unwrap(),
+        ]),
+    );
+    let (code_vanishing, gone) = vanishing.join().unwrap();
+    let (code_stalled, _) = stalled.join().unwrap();
+    let (node_code, log) = node.wait(Duration::from_secs(40));
+    assert_eq!(node_code, 0, "{log}");
+    assert_eq!(
+        (code, code_vanishing, code_stalled),
+        (0, 0, 0),
+        "{v}\n{gone}"
+    );
+    // The protocol's current name (the Foxglove SDK's and foxglove_bridge 3.x's); the client
+    // offers `foxglove.websocket.v1` too, as Foxglove and Lichtblick do.
+    assert_eq!(v["subprotocol"], "foxglove.sdk.v1", "{v}");
+
+    // Every topic, advertised as foxglove_bridge does: CDR with its ros2msg schema.
+    let sensors = [
+        "bearing1_radial",
+        "bearing2_radial",
+        "bearing3_radial",
+        "bearing4_radial",
+        "bearing1_axial",
+    ];
+    let mut expected: Vec<(String, &str)> = Vec::new();
+    for s in sensors {
+        expected.push((format!("/accel/{s}"), "gearbox_msgs/msg/AccelerationBlock"));
+        expected.push((
+            format!("/accel/{s}/indicators"),
+            "gearbox_msgs/msg/VibrationIndicators",
+        ));
+    }
+    for (t, ty) in [
+        ("/tacho/pinion", "gearbox_msgs/msg/TachoPulses"),
+        ("/tacho/wheel", "gearbox_msgs/msg/TachoPulses"),
+        ("/state", "gearbox_msgs/msg/GearboxState"),
+        ("/faults", "gearbox_msgs/msg/FaultState"),
+        ("/gearbox_description", "std_msgs/msg/String"),
+        ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"),
+    ] {
+        expected.push((t.to_string(), ty));
+    }
+    expected.sort();
+    let channels = v["channels"].as_array().unwrap();
+    let mut advertised: Vec<(String, &str)> = channels
+        .iter()
+        .map(|c| {
+            (
+                c["topic"].as_str().unwrap().to_string(),
+                c["schemaName"].as_str().unwrap(),
+            )
+        })
+        .collect();
+    advertised.sort();
+    assert_eq!(advertised, expected, "{v}");
+    for c in channels {
+        assert_eq!(c["encoding"], "cdr", "{c}");
+        assert_eq!(c["schemaEncoding"], "ros2msg", "{c}");
+    }
+
+    // Decoded with the advertised schemas, at their rates, without a gap.
+    let topics = &v["topics"];
+    for s in sensors {
+        let t = &topics[format!("/accel/{s}")];
+        assert!(t["count"].as_u64().unwrap() >= 700, "{s}: {t}");
+        let rate = t["rate_hz"].as_f64().unwrap();
+        assert!((rate - 100.0).abs() < 3.0, "{s}: {rate} Hz: {t}");
+        assert_eq!(t["gaps"], 0, "{s}: {t}");
+        assert_eq!(t["decode_errors"], 0, "{s}: {t}");
+        assert_eq!(t["nonfinite_blocks"], 0, "{s}: {t}");
+        assert_eq!(t["last"]["samples"], 512, "{t}");
+        let t = &topics[format!("/accel/{s}/indicators")];
+        let rate = t["rate_hz"].as_f64().unwrap();
+        assert!((rate - 10.0).abs() < 1.5, "{s} indicators: {rate} Hz: {t}");
+        assert_eq!(t["decode_errors"], 0, "{t}");
+        assert!(t["last"]["rms"].as_f64().unwrap() > 0.0, "{t}");
+    }
+    let state = &topics["/state"];
+    assert!(
+        (state["rate_hz"].as_f64().unwrap() - 100.0).abs() < 3.0,
+        "{state}"
+    );
+    // The latched topics reach a client that joined late: at least once a second.
+    for t in ["/faults", "/gearbox_description", "/diagnostics"] {
+        assert!(
+            topics[t]["count"].as_u64().unwrap() >= 6,
+            "{t}: {}",
+            topics[t]
+        );
+        assert_eq!(topics[t]["decode_errors"], 0, "{t}");
+    }
+    let text = topics["/gearbox_description"]["last"]["data"]
+        .as_str()
+        .unwrap();
+    assert!(
+        text.contains("gearbox_sim_version") && text.contains("pinion_teeth: 24"),
+        "{text}"
+    );
+    assert!(
+        gone["topics"]["/accel/bearing1_radial"]["count"]
+            .as_u64()
+            .unwrap()
+            > 50,
+        "{gone}"
+    );
+
+    // The node did not notice the vanished and the stalled clients.
+    let r = read_report(&report);
+    eprintln!("node: {r}");
+    assert_eq!(r["blocks_published"], 1400, "{r}");
+    assert_eq!(r["deadline_misses"], 0, "{r}");
+    assert_eq!(r["dropped_blocks"], 0, "{r}");
+    assert_eq!(r["foxglove"]["dropped_batches"], 0, "{r}");
+    assert_eq!(r["foxglove"]["address"], address.as_str(), "{r}");
+
+    // The blocks a Foxglove client decodes are the node's recording, bit for bit.
+    let bags = r["bags"].as_array().unwrap();
+    let out = Command::new(&py)
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/interop/check_node_samples.py"))
+        .args([npz.to_str().unwrap(), bags[0].as_str().unwrap()])
+        .output()
+        .unwrap();
+    let check: Value = serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&out.stderr)));
+    assert_eq!(check["ok"], true, "{check}");
+    assert!(
+        check["compared_blocks"].as_u64().unwrap() >= 5 * 700,
+        "{check}"
+    );
+    assert_eq!(check["mismatched_blocks"], 0, "{check}");
+    assert_eq!(check["missing_in_bag"], 0, "{check}");
+
+    // The layout plots only what is advertised, by fields its message has.
+    let layout: Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("foxglove/gearbox-sim.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let mut paths = Vec::new();
+    for panel in layout["configById"].as_object().unwrap().values() {
+        for p in panel["paths"].as_array().into_iter().flatten() {
+            paths.push(p["value"].as_str().unwrap().to_string());
+        }
+        for key in ["topicPath", "topicToRender"] {
+            if let Some(p) = panel[key].as_str() {
+                paths.push(p.to_string());
+            }
+        }
+    }
+    assert!(paths.len() >= 15, "{paths:?}");
+    for p in &paths {
+        let (topic, field) = match p.split_once('.') {
+            Some((t, f)) => (t, Some(f)),
+            None => (p.as_str(), None),
+        };
+        let ty = expected
+            .iter()
+            .find(|(t, _)| t == topic)
+            .unwrap_or_else(|| panic!("layout path {p}: topic {topic} is not advertised"))
+            .1;
+        if let Some(field) = field {
+            let field = field.split(['.', '[']).next().unwrap();
+            let def = gearbox_sim::bag::schema::definition(ty).unwrap();
+            assert!(
+                def.lines()
+                    .any(|l| l.split_whitespace().nth(1) == Some(field)),
+                "layout path {p}: {ty} has no field {field}"
+            );
+        }
+    }
+}
+
+/// `--foxglove` on a port another process listens on stops the start with the address named
+/// (exit 1, nothing recorded, no DDS participant made); an unparsable one exits 2 naming the
+/// flag; `foxglove_port` out of range is refused with its key.
+#[test]
+fn foxglove_port_in_use_or_unparsable_stops_the_start() {
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let address = taken.local_addr().unwrap().to_string();
+    let rec_dir = common::tmp("node-rec-foxglove-taken");
+    let _ = std::fs::remove_dir_all(&rec_dir);
+    let started = Instant::now();
+    let (code, _, err) = common::run(&[
+        "run",
+        "--duration",
+        "2",
+        "--foxglove",
+        &address,
+        "--ros-args",
+        "-p",
+        "record:=true",
+        "-p",
+        &format!("record_dir:={}", rec_dir.display()),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains(&address) && err.contains("foxglove_port"),
+        "{err}"
+    );
+    assert!(
+        !err.contains("on ROS domain"),
+        "the node started half-way: {err}"
+    );
+    assert!(!rec_dir.exists(), "a recording was started");
+    assert!(started.elapsed() < Duration::from_secs(10));
+    for bad in ["nonsense", "127.0.0.1:", "localhost:8765", "70000"] {
+        let (code, _, err) = common::run(&["run", "--duration", "1", "--foxglove", bad]);
+        assert_eq!(code, 2, "{bad}: {err}");
+        assert!(err.contains("--foxglove"), "{bad}: {err}");
+    }
+    let (code, _, err) = common::run(&["run", "--duration", "1", "--set", "foxglove_port=70000"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("foxglove_port"), "{err}");
+    let (code, _, err) = common::run(&["run", "--duration", "1", "--set", "foxglove_address=here"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("foxglove_address"), "{err}");
+}

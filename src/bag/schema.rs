@@ -46,6 +46,53 @@ int32 sec
 uint32 nanosec
 ";
 
+/// `diagnostic_msgs/msg/DiagnosticArray`, as in ros2/common_interfaces (the type of
+/// `/diagnostics`, which the live Foxglove view shows).
+pub const DIAGNOSTIC_ARRAY: &str = "\
+# This message is used to send diagnostic information about the state of the robot.
+std_msgs/Header header # for timestamp
+DiagnosticStatus[] status # an array of components being reported on
+";
+
+/// `diagnostic_msgs/msg/DiagnosticStatus`, as in ros2/common_interfaces.
+pub const DIAGNOSTIC_STATUS: &str = "\
+# This message holds the status of an individual component of the robot.
+
+# Possible levels of operations.
+byte OK=0
+byte WARN=1
+byte ERROR=2
+byte STALE=3
+
+# Level of operation enumerated above.
+byte level
+# A description of the test/component reporting.
+string name
+# A description of the status.
+string message
+# A hardware unique string.
+string hardware_id
+# An array of values associated with the status.
+KeyValue[] values
+
+";
+
+/// `diagnostic_msgs/msg/KeyValue`, as in ros2/common_interfaces.
+pub const DIAGNOSTIC_KEY_VALUE: &str = "\
+# What to label this value when viewing.
+string key
+# A value to track over time.
+string value
+";
+
+/// `rosgraph_msgs/msg/Clock`, as in ros2/rcl_interfaces (the type of `/clock`).
+pub const ROSGRAPH_CLOCK: &str = "\
+# This message communicates the current time.
+#
+# For more information, see https://design.ros2.org/articles/clock_and_time.html.
+builtin_interfaces/Time clock
+";
+
 /// Every .msg definition this crate knows: (`pkg/Type`, text).
 const DEFINITIONS: &[(&str, &str)] = &[
     (
@@ -79,6 +126,10 @@ const DEFINITIONS: &[(&str, &str)] = &[
     ("std_msgs/Header", STD_MSGS_HEADER),
     ("std_msgs/String", STD_MSGS_STRING),
     ("builtin_interfaces/Time", BUILTIN_INTERFACES_TIME),
+    ("diagnostic_msgs/DiagnosticArray", DIAGNOSTIC_ARRAY),
+    ("diagnostic_msgs/DiagnosticStatus", DIAGNOSTIC_STATUS),
+    ("diagnostic_msgs/KeyValue", DIAGNOSTIC_KEY_VALUE),
+    ("rosgraph_msgs/Clock", ROSGRAPH_CLOCK),
 ];
 
 /// `pkg/msg/Type` or `pkg/Type` → `pkg/Type`.
@@ -162,6 +213,34 @@ pub fn ros2msg(type_name: &str) -> Option<String> {
 mod tests {
     use super::*;
     use crate::msgs::{AccelerationBlock, GearboxState, Header, RosMessage, TachoPulses, Time};
+
+    /// Every type the node publishes has its schema (the live Foxglove view advertises each
+    /// with it; a missing one stops the view's start).
+    #[test]
+    fn every_published_type_has_a_schema() {
+        use crate::msgs::{Clock, DiagnosticArray, FaultState, StringMsg, VibrationIndicators};
+        for ty in [
+            AccelerationBlock::TYPE_NAME,
+            TachoPulses::TYPE_NAME,
+            GearboxState::TYPE_NAME,
+            FaultState::TYPE_NAME,
+            VibrationIndicators::TYPE_NAME,
+            StringMsg::TYPE_NAME,
+            DiagnosticArray::TYPE_NAME,
+            Clock::TYPE_NAME,
+        ] {
+            assert!(ros2msg(ty).is_some(), "{ty}");
+        }
+        let d = ros2msg(DiagnosticArray::TYPE_NAME).unwrap();
+        for dep in [
+            "MSG: std_msgs/Header",
+            "MSG: diagnostic_msgs/DiagnosticStatus",
+            "MSG: diagnostic_msgs/KeyValue",
+            "MSG: builtin_interfaces/Time",
+        ] {
+            assert_eq!(d.matches(dep).count(), 1, "{dep} in\n{d}");
+        }
+    }
 
     #[test]
     fn separator_is_80_equals() {

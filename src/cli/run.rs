@@ -32,6 +32,10 @@ pub struct RunArgs {
     /// Write a JSON report of the run (blocks, deadline misses, lateness, bags) to FILE.
     #[arg(long, value_name = "FILE")]
     pub report_json: Option<PathBuf>,
+    /// Start the live Foxglove view (Foxglove WebSocket protocol) on [ADDR:]PORT, e.g.
+    /// 8765 (this machine only) or 0.0.0.0:8765; sets foxglove_port and foxglove_address.
+    #[arg(long, value_name = "[ADDR:]PORT")]
+    pub foxglove: Option<String>,
 }
 
 impl Default for RunArgs {
@@ -44,6 +48,7 @@ impl Default for RunArgs {
             duration: None,
             rmw: RmwChoice::Auto,
             report_json: None,
+            foxglove: None,
         }
     }
 }
@@ -71,6 +76,11 @@ pub fn run(args: &RunArgs, ros: &RosArgs) -> Result<(), CliError> {
         layers
             .apply_override(&format!("{k}={v}"))
             .map_err(|e| CliError::Input(format!("-p {k}:={v}: {e}")))?;
+    }
+    if let Some(f) = &args.foxglove {
+        for s in gearbox_sim::ros::foxglove::foxglove_overrides(f).map_err(CliError::Input)? {
+            layers.apply_override(&s)?;
+        }
     }
     let params = layers.validate()?;
     let mut env = ros_env(|k| std::env::var(k).ok()).map_err(CliError::Input)?;
@@ -149,6 +159,11 @@ pub fn run(args: &RunArgs, ros: &RosArgs) -> Result<(), CliError> {
             "indicators_published": report.indicators_published,
             "indicator_dropped_blocks": report.indicator_dropped_blocks,
             "indicator_busy_s": report.indicator_busy_s,
+            "foxglove": report.foxglove.as_ref().map(|v| serde_json::json!({
+                "address": v.address.map(|a| a.to_string()),
+                "messages_logged": v.messages_logged,
+                "dropped_batches": v.dropped_batches,
+            })),
             "bags": rec.finished.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
             "recording_error": rec.error,
             "recording_dropped_blocks": rec.dropped_blocks,

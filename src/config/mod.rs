@@ -124,6 +124,8 @@ pub struct RawParams {
     pub end_of_life: String,
     pub indicator_rate_hz: f64,
     pub indicator_window_samples: u32,
+    pub foxglove_port: u32,
+    pub foxglove_address: String,
     pub sensor_reliability: String,
     pub record: bool,
     pub record_dir: String,
@@ -255,6 +257,9 @@ pub struct NodeParams {
     pub indicator_rate_hz: f64,
     /// Samples per indicator window.
     pub indicator_window_samples: usize,
+    /// Where the live Foxglove view listens (`foxglove_address`:`foxglove_port`); `None` when
+    /// `foxglove_port` is 0 (off).
+    pub foxglove: Option<std::net::SocketAddr>,
     /// Reliable (true) or best-effort (false) sensor, tacho and state publishers.
     pub sensor_reliable: bool,
     /// Record what is published.

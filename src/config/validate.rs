@@ -650,6 +650,16 @@ impl RawParams {
             self.indicator_window_samples,
             64..=1 << 22,
         )? as usize;
+        let foxglove_port = c.count("foxglove_port", self.foxglove_port, 0..=65535)?;
+        let foxglove_address: std::net::IpAddr = self.foxglove_address.parse().map_err(|_| {
+            c.err(
+                "foxglove_address",
+                format!("\"{}\"", self.foxglove_address),
+                "must be an IP address (127.0.0.1 = this machine only, 0.0.0.0 = every interface)",
+            )
+        })?;
+        let foxglove = (foxglove_port > 0)
+            .then(|| std::net::SocketAddr::new(foxglove_address, foxglove_port as u16));
         let record_compression = match self.record_compression.as_str() {
             "zstd" => Compression::Zstd,
             "lz4" => Compression::Lz4,
@@ -682,6 +692,7 @@ impl RawParams {
             end_of_life,
             indicator_rate_hz,
             indicator_window_samples,
+            foxglove,
             sensor_reliable,
             record: self.record,
             record_dir: self.record_dir.clone(),

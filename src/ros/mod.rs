@@ -1,8 +1,9 @@
 //! The ROS 2 edge (feature `ros`): the real-time node over ros2-client/rustdds, its
-//! parameters, the standard ROS 2 arguments and environment, recording while running, and
-//! bag replay. Nothing in the physics imports from here.
+//! parameters, the standard ROS 2 arguments and environment, recording while running, the
+//! live Foxglove view, and bag replay. Nothing in the physics imports from here.
 
 pub mod args;
+pub mod foxglove;
 pub mod node;
 pub mod params;
 pub mod recorder;

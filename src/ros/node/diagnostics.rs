@@ -161,6 +161,7 @@ impl RunReport {
         stats: &Stats,
         wall_s: f64,
         recording: RecordState,
+        foxglove: Option<ViewReport>,
     ) -> Self {
         let lateness = stats.lateness_counts();
         RunReport {
@@ -183,6 +184,7 @@ impl RunReport {
             indicator_dropped_blocks: stats.indicator_dropped_blocks.load(Ordering::Relaxed),
             indicator_busy_s: stats.indicator_busy_ns.load(Ordering::Relaxed) as f64 * 1e-9,
             recording,
+            foxglove,
         }
     }
 }

@@ -25,9 +25,10 @@ use crate::gear::mesh::{MeshModel, MeshTables};
 use crate::gear::teeth::GearSide;
 use crate::msgs::{
     AccelerationBlock, Clock, DiagnosticArray, DiagnosticStatus, Fault, FaultState, GearboxState,
-    Header, KeyValue, StringMsg, TachoPulses, Time, VibrationIndicators,
+    Header, KeyValue, RosMessage, StringMsg, TachoPulses, Time, VibrationIndicators,
 };
 use crate::ros::args::{DiscoveryRange, RosEnv, ServiceFlavour};
+use crate::ros::foxglove::{FoxgloveView, ViewMessage, ViewReport, ViewSender};
 use crate::ros::params::{raw_descriptor, LiveChange, NodeParameters};
 use crate::ros::recorder::{RecordSender, RecordState, Recorder};
 use crate::telemetry::{
@@ -105,6 +106,8 @@ pub struct RunReport {
     pub indicator_dropped_blocks: u64,
     pub indicator_busy_s: f64,
     pub recording: RecordState,
+    /// The live Foxglove view's figures (`None` when it was off).
+    pub foxglove: Option<ViewReport>,
 }
 
 /// A failure to start.
@@ -127,12 +130,28 @@ mod workers;
 
 use diagnostics::*;
 use services::*;
+pub(crate) use topics::epoch_ns;
 use topics::*;
 use workers::*;
 
 /// Runs the node until the duration, a signal or a model error; the bag is finalised.
 pub fn run(settings: NodeSettings, mut log: impl FnMut(&str)) -> Result<RunReport, NodeError> {
     let realtime_factor = settings.params.node.realtime_factor;
+    // The live Foxglove view first: a port in use stops the start before anything exists.
+    let view = match settings.params.node.foxglove {
+        Some(address) => {
+            let topics = published_topics(&settings, realtime_factor);
+            let v = FoxgloveView::start(address, &topics).map_err(NodeError::Setup)?;
+            log(&format!(
+                "foxglove view on ws://{} ({} topics; layout foxglove/gearbox-sim.json)",
+                v.address(),
+                topics.len()
+            ));
+            Some(v)
+        }
+        None => None,
+    };
+    let view_sender = || view.as_ref().map(FoxgloveView::sender);
     // The participant: loopback only when the environment says so.
     let mut builder = rustdds::DomainParticipantBuilder::new(settings.env.domain_id);
     if settings.env.range == DiscoveryRange::Localhost {
@@ -240,8 +259,9 @@ pub fn run(settings: NodeSettings, mut log: impl FnMut(&str)) -> Result<RunRepor
         Some((live, ipubs)) => {
             let (tx, rx) = mpsc::sync_channel::<Vec<TelemetryMessage>>(INDICATOR_QUEUE);
             let (stats, rec, recording) = (stats.clone(), recorder.sender(), recording.clone());
+            let view = view_sender();
             let thread = spawn("indicators")
-                .spawn(move || indicator_loop(live, rx, ipubs, rec, recording, stats))
+                .spawn(move || indicator_loop(live, rx, ipubs, rec, recording, view, stats))
                 .map_err(|e| NodeError::Setup(e.to_string()))?;
             (Some(tx), Some(thread))
         }
@@ -254,6 +274,7 @@ pub fn run(settings: NodeSettings, mut log: impl FnMut(&str)) -> Result<RunRepor
             recorder.sender(),
             recording.clone(),
         );
+        let view = view_sender();
         spawn("publisher")
             .spawn(move || {
                 publish_loop(
@@ -262,6 +283,7 @@ pub fn run(settings: NodeSettings, mut log: impl FnMut(&str)) -> Result<RunRepor
                     block_rx,
                     rec,
                     recording,
+                    view,
                     stop,
                     stats,
                     t0,
@@ -321,6 +343,8 @@ pub fn run(settings: NodeSettings, mut log: impl FnMut(&str)) -> Result<RunRepor
         logger: &logger,
         realtime_factor,
         end_of_life: params.node.end_of_life,
+        view: view_sender(),
+        description_topic: full_topic(&settings.namespace, "gearbox_description", &settings.remaps),
     };
     let stop_reason = runtime.block_on(async {
         let spin = tokio::spawn(spinner.spin());
@@ -348,11 +372,13 @@ pub fn run(settings: NodeSettings, mut log: impl FnMut(&str)) -> Result<RunRepor
             e
         );
     }
+    let view = view.map(FoxgloveView::finish);
     Ok(RunReport::from_stats(
         stop_reason,
         &stats,
         started.elapsed().as_secs_f64(),
         recording,
+        view,
     ))
 }
 

@@ -219,6 +219,9 @@ pub(super) struct MainLoop<'a> {
     pub(super) logger: &'a NodeLoggingHandle,
     pub(super) realtime_factor: f64,
     pub(super) end_of_life: EndOfLife,
+    /// The live Foxglove view, and the full name of the description topic it shows.
+    pub(super) view: Option<ViewSender>,
+    pub(super) description_topic: String,
 }
 
 impl MainLoop<'_> {
@@ -231,6 +234,10 @@ impl MainLoop<'_> {
             measured,
             end_of_life,
         );
+        if let Some(v) = &self.view {
+            let m = ViewMessage::Diagnostics(array.clone());
+            v.send(vec![("/diagnostics".into(), m)]);
+        }
         let _ = self.diagnostics.async_publish(array).await;
     }
 
@@ -271,6 +278,10 @@ impl MainLoop<'_> {
                 let text = self.desk.parameters.description_text();
                 if text != described {
                     let message = StringMsg { data: text.clone() };
+                    if let Some(v) = &self.view {
+                        let m = ViewMessage::Text(message.clone());
+                        v.send(vec![(self.description_topic.clone(), m)]);
+                    }
                     let _ = self.description.async_publish(message).await;
                     described = text;
                 }
@@ -319,6 +330,12 @@ impl MainLoop<'_> {
                     let measured = if wall > 0.0 { simulated / wall } else { 0.0 };
                     last = (now, published);
                     self.publish_diagnostics(end_of_life.as_deref(), measured).await;
+                    // The view has no late-joiner replay of a latched topic: the description
+                    // goes to it again once a second (DDS readers get it transient local).
+                    if let Some(v) = &self.view {
+                        let m = ViewMessage::Text(StringMsg { data: described.clone() });
+                        v.send(vec![(self.description_topic.clone(), m)]);
+                    }
                 },
                 _ = poll.tick() => {
                     // Whether the simulation had ended before its notes are read: then every

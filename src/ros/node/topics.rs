@@ -2,7 +2,8 @@
 
 use super::*;
 
-pub(super) fn epoch_ns() -> u64 {
+/// Now as nanoseconds since the Unix epoch (ROS time at real time).
+pub(crate) fn epoch_ns() -> u64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
         .map(|d| d.as_nanos() as u64)
@@ -128,6 +129,39 @@ pub(super) fn make_publishers(
         clock,
         names,
     })
+}
+
+/// Every topic the node publishes (full name, `pkg/msg/Type`), as the publishers above and the
+/// main thread's name them: what the live Foxglove view advertises.
+pub(super) fn published_topics(
+    s: &NodeSettings,
+    realtime_factor: f64,
+) -> Vec<(String, &'static str)> {
+    let full = |rel: &str| full_topic(&s.namespace, rel, &s.remaps);
+    let mut out = Vec::new();
+    for sensor in &s.params.telemetry.sensors {
+        out.push((
+            full(&format!("accel/{}", sensor.name)),
+            AccelerationBlock::TYPE_NAME,
+        ));
+        if s.params.node.indicator_rate_hz > 0.0 {
+            out.push((
+                full(&format!("accel/{}/indicators", sensor.name)),
+                VibrationIndicators::TYPE_NAME,
+            ));
+        }
+    }
+    for shaft in ["pinion", "wheel"] {
+        out.push((full(&format!("tacho/{shaft}")), TachoPulses::TYPE_NAME));
+    }
+    out.push((full("state"), GearboxState::TYPE_NAME));
+    out.push((full("faults"), FaultState::TYPE_NAME));
+    out.push((full("gearbox_description"), StringMsg::TYPE_NAME));
+    out.push(("/diagnostics".into(), DiagnosticArray::TYPE_NAME));
+    if realtime_factor != 1.0 {
+        out.push(("/clock".into(), Clock::TYPE_NAME));
+    }
+    out
 }
 
 /// `accel/<sensor>/indicators` per sensor: (full topic name, publisher), offered with the

@@ -365,6 +365,7 @@ pub(super) fn publish_loop(
     blocks: Receiver<Block>,
     record: RecordSender,
     recording: Arc<AtomicBool>,
+    view: Option<ViewSender>,
     stop: Arc<AtomicBool>,
     stats: Arc<Stats>,
     t0: Instant,
@@ -434,10 +435,11 @@ pub(super) fn publish_loop(
             };
             failed |= r != Some(true);
         }
+        let clock = Clock {
+            clock: Time::from_nanos(origin_ns + (block.sim_end * 1e9).round() as u64),
+        };
         if let Some(c) = &pubs.clock {
-            let _ = c.publish(Clock {
-                clock: Time::from_nanos(origin_ns + (block.sim_end * 1e9).round() as u64),
-            });
+            let _ = c.publish(clock.clone());
         }
         stats
             .max_publish_ns
@@ -467,6 +469,21 @@ pub(super) fn publish_loop(
         stats
             .sim_published_ns
             .store((block.sim_end * 1e9) as u64, Ordering::Relaxed);
+        if let Some(v) = &view {
+            let full = |m: &TelemetryMessage| {
+                let rel = m.topic();
+                pubs.names.get(&rel).cloned().unwrap_or(rel)
+            };
+            let mut batch: Vec<(String, ViewMessage)> = block
+                .messages
+                .iter()
+                .map(|m| (full(m), ViewMessage::Telemetry(m.clone())))
+                .collect();
+            if pubs.clock.is_some() {
+                batch.push(("/clock".into(), ViewMessage::Clock(clock)));
+            }
+            v.send(batch);
+        }
         if recording.load(Ordering::Relaxed) {
             let log_ns = epoch_ns();
             let named = block
@@ -494,6 +511,7 @@ pub(super) fn indicator_loop(
     pubs: BTreeMap<String, (String, Publisher<VibrationIndicators>)>,
     record: RecordSender,
     recording: Arc<AtomicBool>,
+    view: Option<ViewSender>,
     stats: Arc<Stats>,
 ) {
     set_thread_nice(INDICATOR_NICE);
@@ -513,6 +531,12 @@ pub(super) fn indicator_loop(
         stats
             .indicator_busy_ns
             .fetch_add(started.elapsed().as_nanos() as u64, Ordering::Relaxed);
+        if let (Some(v), false) = (&view, named.is_empty()) {
+            let batch = named
+                .iter()
+                .map(|(t, m)| (t.clone(), ViewMessage::Telemetry(m.clone())));
+            v.send(batch.collect());
+        }
         if !named.is_empty() && recording.load(Ordering::Relaxed) {
             record.block(named, epoch_ns());
         }
