@@ -165,6 +165,22 @@ impl LiveIndicators {
     /// Takes one block's messages (as published) and returns the indicators of every window
     /// that ends in it. Tachometer pulses are taken first, so a window sees the pulses of the
     /// block it ends in. A gap in a sensor's stream starts its window afresh.
+    /// The indicators a recording of `params` carries (`indicator_rate_hz`,
+    /// `indicator_window_samples`, as the node publishes them), or `None` when the rate is 0.
+    pub fn for_recording(params: &Params) -> Result<Option<Self>, IndicatorError> {
+        let n = &params.node;
+        (n.indicator_rate_hz > 0.0)
+            .then(|| Self::new(params, n.indicator_rate_hz, n.indicator_window_samples))
+            .transpose()
+    }
+
+    /// [`Self::push`], the windows that end in `block` appended to it as
+    /// `accel/<sensor>/indicators` messages.
+    pub fn append_to(&mut self, block: &mut Vec<TelemetryMessage>) {
+        let out = self.push(block);
+        block.extend(out.into_iter().map(TelemetryMessage::Indicators));
+    }
+
     pub fn push(&mut self, messages: &[TelemetryMessage]) -> Vec<VibrationIndicators> {
         let mut latest_ns = 0u64;
         for m in messages {

@@ -19,7 +19,9 @@ use std::path::{Path, PathBuf};
 use std::collections::BTreeMap;
 
 use gearbox_sim::bag::{BagMessage, BagReader};
-use gearbox_sim::msgs::{AccelerationBlock, FaultState, GearboxState, StringMsg, TachoPulses};
+use gearbox_sim::msgs::{
+    AccelerationBlock, FaultState, GearboxState, StringMsg, TachoPulses, VibrationIndicators,
+};
 
 fn reference() -> PathBuf {
     reference_of("healthy")
@@ -217,6 +219,30 @@ fn split(m: BagMessage) -> Split {
             let d: StringMsg = m.decode().unwrap();
             format!("{head}{d:?}")
         }
+        // Computed from the samples (the speed from the tachometer's pulses, the band by its
+        // spectral kurtosis: exact).
+        "gearbox_msgs/msg/VibrationIndicators" => {
+            let mut v: VibrationIndicators = m.decode().unwrap();
+            for (name, x) in [
+                ("indicator rms", &mut v.rms),
+                ("indicator peak", &mut v.peak),
+                ("indicator crest_factor", &mut v.crest_factor),
+                ("indicator kurtosis", &mut v.kurtosis),
+                ("indicator mesh_amplitude", &mut v.mesh_amplitude),
+                ("indicator mesh2_amplitude", &mut v.mesh2_amplitude),
+                ("indicator ser_pinion", &mut v.sideband_energy_ratio_pinion),
+                ("indicator ser_wheel", &mut v.sideband_energy_ratio_wheel),
+            ] {
+                values.push((name, std::mem::take(x)));
+            }
+            values.extend(
+                v.envelope_line_amplitudes
+                    .iter()
+                    .map(|&a| ("indicator envelope line", a)),
+            );
+            v.envelope_line_amplitudes.iter_mut().for_each(|a| *a = 0.0);
+            format!("{head}{v:?}")
+        }
         other => panic!("unexpected type {other}"),
     };
     Split {
@@ -243,7 +269,7 @@ fn reference_bag_decodes() {
     let size = std::fs::metadata(bag.join("healthy_0.mcap")).unwrap().len();
     assert!(size <= 1 << 20, "reference bags stay ≤ 1 MB: {size}");
     let (mut accel, mut tacho, mut state, mut faults, mut description) = (0, 0, 0, 0, 0);
-    let mut pulses = 0;
+    let (mut pulses, mut indicators) = (0, 0);
     for m in BagReader::open(&bag).unwrap() {
         let m = m.unwrap();
         match m.topic.type_name.as_str() {
@@ -281,6 +307,17 @@ fn reference_bag_decodes() {
                 assert!(d.data.contains("pinion_teeth: 24\n"), "{}", d.data);
                 description += 1;
             }
+            "gearbox_msgs/msg/VibrationIndicators" => {
+                let v: VibrationIndicators = m.decode().unwrap();
+                assert_eq!(m.topic.name, format!("/accel/{}/indicators", v.sensor_id));
+                assert_eq!(v.window_samples, 8192);
+                assert!(v.rms > 0.0 && v.kurtosis.is_finite(), "{v:?}");
+                // f_m from the window's own tachometer pulses (times rounded to the
+                // tachometer's resolution): the commanded 5818 r/min within 1e-6.
+                let fm = 24.0 * 5818.0 / 60.0;
+                assert!((v.mesh_frequency_hz / fm - 1.0).abs() < 1e-6, "{v:?}");
+                indicators += 1;
+            }
             other => panic!("unexpected type {other}"),
         }
     }
@@ -289,10 +326,13 @@ fn reference_bag_decodes() {
     // once, at the start.
     assert_eq!((accel, tacho, state, faults), (100, 40, 20, 1));
     assert_eq!(description, 1);
+    // The indicators at 10 Hz over 8192 samples (params/default.yaml): the first window ends
+    // at the first 0.1 s boundary with 8192 samples behind it, 10240 = the 20th block's end.
+    assert_eq!(indicators, 5);
     // 96.97 rev/s over 0.2 s: pulses at t = 0, 10.3 ms, … → 20 pulses.
     assert_eq!(pulses, 20);
     let meta = std::fs::read_to_string(bag.join("metadata.yaml")).unwrap();
-    assert!(meta.contains("  message_count: 162\n"), "{meta}");
+    assert!(meta.contains("  message_count: 167\n"), "{meta}");
 }
 
 /// Largest difference allowed between the two float paths, relative to the quantity's peak
@@ -359,7 +399,8 @@ fn check_regenerated(name: &str, sets: &[&str]) {
         "{name}: float path differs from the reference's; largest difference / peak: {worst:?}"
     );
     for (quantity, w) in worst {
-        let tolerance = if quantity == "sample" {
+        // The indicators are statistics of the samples: they move with them.
+        let tolerance = if quantity == "sample" || quantity.starts_with("indicator") {
             SAMPLE_TOLERANCE
         } else {
             STATE_TOLERANCE
@@ -455,6 +496,7 @@ fn fault_bags_decode_and_carry_their_ground_truth() {
                     faults += 1;
                 }
                 "std_msgs/msg/String" => description += 1,
+                "gearbox_msgs/msg/VibrationIndicators" => {}
                 other => panic!("unexpected type {other}"),
             }
         }
@@ -467,7 +509,7 @@ fn fault_bags_decode_and_carry_their_ground_truth() {
         );
         let meta = std::fs::read_to_string(bag.join("metadata.yaml")).unwrap();
         assert!(
-            meta.contains("  message_count: 162\n"),
+            meta.contains("  message_count: 167\n"),
             "{}: {meta}",
             b.name
         );

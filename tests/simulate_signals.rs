@@ -88,8 +88,8 @@ fn interrupt(signal: &str, code: i32) {
     let topics = info["topics_with_message_count"].as_array().unwrap();
     assert_eq!(
         topics.len(),
-        10,
-        "5 sensors, 2 tachometers, state, faults, gearbox_description"
+        15,
+        "5 sensors and their indicators, 2 tachometers, state, faults, gearbox_description"
     );
     for t in topics {
         let name = t["topic_metadata"]["name"].as_str().unwrap();
@@ -100,10 +100,16 @@ fn interrupt(signal: &str, code: i32) {
     assert_eq!(counts["/faults"], 1 + (blocks - 1) / 100, "{counts:?}");
     // The gearbox description once, with the first block.
     assert_eq!(counts["/gearbox_description"], 1, "{counts:?}");
+    // The indicators at 10 Hz over 8192 samples (the defaults): a window ends every 10th
+    // block of 512 samples once 16 blocks are in, so at blocks 20, 30, …
+    for (t, &c) in counts.iter().filter(|(t, _)| t.ends_with("/indicators")) {
+        assert_eq!(c, blocks / 10 - 1, "{t}: {counts:?}");
+    }
     // Whole blocks only: every telemetry topic has the same count, more than one chunk's worth.
     let per_topic: Vec<u64> = counts
         .iter()
         .filter(|(t, _)| *t != "/faults" && *t != "/gearbox_description")
+        .filter(|(t, _)| !t.ends_with("/indicators"))
         .map(|(_, &c)| c)
         .collect();
     assert!(

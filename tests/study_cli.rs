@@ -56,7 +56,7 @@ fn simulate_healthy_at_the_study_speed() {
     for m in gearbox_sim::bag::reader::BagReader::open(&out.join("bag")).expect("bag opens") {
         let m = m.expect("message reads");
         topics.insert(m.topic.name.clone());
-        if m.topic.name.starts_with("/accel/") {
+        if m.topic.type_name == "gearbox_msgs/msg/AccelerationBlock" {
             let b: gearbox_sim::msgs::AccelerationBlock = m.decode().expect("decodes");
             let expect = next_index.entry(b.sensor_id.clone()).or_insert(0u64);
             assert_eq!(b.first_sample_index, *expect, "{}", b.sensor_id);
@@ -65,8 +65,10 @@ fn simulate_healthy_at_the_study_speed() {
             assert_eq!(b.sample_rate, 51_200.0);
         }
     }
-    // 5 sensors, 2 tachometers, the state, the faults' ground truth and the description.
-    assert_eq!(topics.len(), 10, "{topics:?}");
+    // 5 sensors and their indicators, 2 tachometers, the state, the faults' ground truth and
+    // the description.
+    assert_eq!(topics.len(), 15, "{topics:?}");
+    assert!(topics.contains("/accel/bearing1_radial/indicators"));
     assert!(topics.contains("/state") && topics.contains("/tacho/pinion"));
     assert!(topics.contains("/faults") && topics.contains("/gearbox_description"));
     // 0.4 s at 51.2 kHz in blocks of 512: 40 blocks per sensor.

@@ -666,12 +666,20 @@ fn execute(
     let mut pulses: Vec<(String, f64)> = Vec::new();
     let mut first: Option<(u64, f64)> = None;
     let mut samples = 0u64;
+    // The bag carries the indicator topics as `simulate`'s and the node's do.
+    let mut indicators =
+        gearbox_sim::diagnosis::LiveIndicators::for_recording(params).map_err(run_err)?;
     for _ in 0..blocks {
         let t = Instant::now();
         msgs.clear();
         tele.next_block(&mut msgs).map_err(run_err)?;
         let t_ns = (tele.simulation().time() * 1e9).round() as u64;
         timing.model_s += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        if let Some(i) = indicators.as_mut() {
+            i.append_to(&mut msgs);
+        }
+        timing.analysis_s += t.elapsed().as_secs_f64();
         let t = Instant::now();
         bag.write_block(t_ns, &msgs).map_err(run_err)?;
         let mut cols: Vec<&[f32]> = Vec::with_capacity(sensors.len());

@@ -210,6 +210,13 @@ pub fn record(
         )
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
+    // The bag carries the indicator topics as the node's recordings do.
+    #[cfg(feature = "bag")]
+    let mut indicators = match &targets.bag {
+        Some(_) => gearbox_sim::diagnosis::LiveIndicators::for_recording(params)
+            .map_err(|e| run(e.to_string()))?,
+        None => None,
+    };
     let mut out = Vec::new();
     let mut done = 0u64;
     let mut interrupted = None;
@@ -225,6 +232,10 @@ pub fn record(
             break;
         }
         let t_ns = (tele.simulation().time() * 1e9).round() as u64;
+        #[cfg(feature = "bag")]
+        if let Some(i) = indicators.as_mut() {
+            i.append_to(&mut out);
+        }
         #[cfg(feature = "bag")]
         if let Some(b) = bag.as_mut() {
             if let Err(e) = b.write_block(t_ns, &out) {

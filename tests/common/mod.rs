@@ -73,7 +73,9 @@ pub fn python_with(imports: &str, what: &str) -> Option<PathBuf> {
 #[allow(dead_code)]
 pub fn check_with_python_readers(py: &std::path::Path, bag: &std::path::Path) {
     use gearbox_sim::bag::BagReader;
-    use gearbox_sim::msgs::{AccelerationBlock, FaultState, GearboxState, StringMsg, TachoPulses};
+    use gearbox_sim::msgs::{
+        AccelerationBlock, FaultState, GearboxState, StringMsg, TachoPulses, VibrationIndicators,
+    };
     let mut topics = serde_json::Map::new();
     let mut messages = Vec::new();
     for m in BagReader::open(bag).expect("bag opens") {
@@ -93,6 +95,9 @@ pub fn check_with_python_readers(py: &std::path::Path, bag: &std::path::Path) {
             }
             "std_msgs/msg/String" => {
                 serde_json::to_value(m.decode::<StringMsg>().unwrap()).unwrap()
+            }
+            "gearbox_msgs/msg/VibrationIndicators" => {
+                serde_json::to_value(m.decode::<VibrationIndicators>().unwrap()).unwrap()
             }
             other => panic!("unexpected type {other}"),
         };
