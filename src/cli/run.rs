@@ -163,6 +163,7 @@ pub fn run(args: &RunArgs, ros: &RosArgs) -> Result<(), CliError> {
                 "address": v.address.map(|a| a.to_string()),
                 "messages_logged": v.messages_logged,
                 "dropped_batches": v.dropped_batches,
+                "busy_s": v.busy_s,
             })),
             "bags": rec.finished.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
             "recording_error": rec.error,

@@ -72,6 +72,8 @@ pub struct ViewReport {
     pub messages_logged: u64,
     /// Batches left out because the view's thread was [`VIEW_QUEUE_BATCHES`] behind.
     pub dropped_batches: u64,
+    /// The view thread's time encoding and handing messages to the server, s.
+    pub busy_s: f64,
 }
 
 /// Hands the view what a thread publishes; cheap to clone.
@@ -105,6 +107,7 @@ pub struct FoxgloveView {
     sender: Option<ViewSender>,
     thread: Option<JoinHandle<()>>,
     logged: Arc<AtomicU64>,
+    busy_ns: Arc<AtomicU64>,
     address: SocketAddr,
 }
 
@@ -151,11 +154,12 @@ impl FoxgloveView {
         let address = SocketAddr::new(address.ip(), server.port());
         let (tx, rx) = mpsc::sync_channel(VIEW_QUEUE_BATCHES);
         let logged = Arc::new(AtomicU64::new(0));
+        let busy_ns = Arc::new(AtomicU64::new(0));
         let thread = {
-            let logged = logged.clone();
+            let (logged, busy_ns) = (logged.clone(), busy_ns.clone());
             std::thread::Builder::new()
                 .name("foxglove-view".into())
-                .spawn(move || view_loop(rx, channels, &logged))
+                .spawn(move || view_loop(rx, channels, &logged, &busy_ns))
                 .map_err(|e| format!("foxglove view thread: {e}"))?
         };
         Ok(Self {
@@ -168,6 +172,7 @@ impl FoxgloveView {
             }),
             thread: Some(thread),
             logged,
+            busy_ns,
             address,
         })
     }
@@ -203,6 +208,7 @@ impl FoxgloveView {
             address: Some(self.address),
             messages_logged: self.logged.load(Ordering::Relaxed),
             dropped_batches: dropped,
+            busy_s: self.busy_ns.load(Ordering::Relaxed) as f64 * 1e-9,
         }
     }
 }
@@ -213,9 +219,11 @@ fn view_loop(
     rx: Receiver<Vec<(String, ViewMessage)>>,
     channels: BTreeMap<String, Arc<RawChannel>>,
     logged: &AtomicU64,
+    busy_ns: &AtomicU64,
 ) {
     let mut buf = Vec::with_capacity(4096);
     for batch in rx {
+        let started = std::time::Instant::now();
         let log_time = crate::ros::node::epoch_ns();
         for (topic, m) in &batch {
             let Some(channel) = channels.get(topic) else {
@@ -235,6 +243,7 @@ fn view_loop(
                 logged.fetch_add(1, Ordering::Relaxed);
             }
         }
+        busy_ns.fetch_add(started.elapsed().as_nanos() as u64, Ordering::Relaxed);
     }
 }
 
