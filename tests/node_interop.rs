@@ -188,6 +188,18 @@ fn read_report(path: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).expect("report written")).unwrap()
 }
 
+/// tests/interop/check_node_samples.py: the blocks a peer received (NPZ) against the node's
+/// recording `bag`, its JSON.
+fn check_node_samples(py: &Path, npz: &Path, bag: &str) -> Value {
+    let out = Command::new(py)
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/interop/check_node_samples.py"))
+        .args([npz.to_str().unwrap(), bag])
+        .output()
+        .unwrap();
+    serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&out.stderr)))
+}
+
 /// Every accelerometer topic for 10 s, by a reliable and a best-effort Cyclone reader at
 /// once: the block rate (100 Hz = 51 200 / 512), no gap in first_sample_index, every sample
 /// decoded finite; and the reliable reader's samples equal the node's own recording of what
@@ -285,14 +297,7 @@ fn accel_topics_stream_gap_free_to_reliable_and_best_effort_readers() {
     assert_eq!(r["dropped_blocks"], 0, "{r}");
     let bags = r["bags"].as_array().unwrap();
     assert_eq!(bags.len(), 1, "{r}");
-    let out = Command::new(&py)
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/interop/check_node_samples.py"))
-        .args([npz.to_str().unwrap(), bags[0].as_str().unwrap()])
-        .output()
-        .unwrap();
-    let check: Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
-        panic!("{e}: {}", String::from_utf8_lossy(&out.stderr));
-    });
+    let check = check_node_samples(&py, &npz, bags[0].as_str().unwrap());
     assert_eq!(check["ok"], true, "{check}");
     // Every received block is in the recording, with the same samples bit for bit.
     assert!(
@@ -1722,13 +1727,7 @@ fn foxglove_view_advertises_every_topic_and_a_vanished_client_costs_the_node_not
 
     // The blocks a Foxglove client decodes are the node's recording, bit for bit.
     let bags = r["bags"].as_array().unwrap();
-    let out = Command::new(&py)
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/interop/check_node_samples.py"))
-        .args([npz.to_str().unwrap(), bags[0].as_str().unwrap()])
-        .output()
-        .unwrap();
-    let check: Value = serde_json::from_slice(&out.stdout)
-        .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&out.stderr)));
+    let check = check_node_samples(&py, &npz, bags[0].as_str().unwrap());
     assert_eq!(check["ok"], true, "{check}");
     assert!(
         check["compared_blocks"].as_u64().unwrap() >= 5 * 700,

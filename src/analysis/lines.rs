@@ -353,34 +353,8 @@ impl Spectrum {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::analysis::spectrum::tests::{noise, tones};
     use crate::analysis::spectrum::{SpectrumAnalyzer, Window};
-    use std::f64::consts::PI;
-
-    fn tones(n: usize, fs: f64, lines: &[(f64, f64)]) -> Vec<f64> {
-        (0..n)
-            .map(|i| {
-                let t = i as f64 / fs;
-                lines
-                    .iter()
-                    .map(|&(f, a)| a * (2.0 * PI * f * t + 0.3 * f / 100.0).cos())
-                    .sum()
-            })
-            .collect()
-    }
-
-    /// Small deterministic noise (xorshift64*, fixed seed), uniform in [−a, a].
-    fn noise(n: usize, a: f64) -> Vec<f64> {
-        let mut s: u64 = 0x9E37_79B9_7F4A_7C15;
-        (0..n)
-            .map(|_| {
-                s ^= s >> 12;
-                s ^= s << 25;
-                s ^= s >> 27;
-                let u = (s.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64;
-                a * (2.0 * u - 1.0)
-            })
-            .collect()
-    }
 
     #[test]
     fn detects_mesh_lines_and_shaft_lines() {

@@ -332,11 +332,12 @@ pub fn naive_amplitude(signal: &[f64], window: Window) -> Vec<f64> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use std::f64::consts::PI;
 
-    fn tones(n: usize, fs: f64, lines: &[(f64, f64)]) -> Vec<f64> {
+    /// A sum of cosines (frequency Hz, amplitude) sampled at `fs`, with fixed phases.
+    pub(crate) fn tones(n: usize, fs: f64, lines: &[(f64, f64)]) -> Vec<f64> {
         (0..n)
             .map(|i| {
                 let t = i as f64 / fs;
@@ -349,7 +350,7 @@ mod tests {
     }
 
     /// Small deterministic noise (xorshift64*, fixed seed), uniform in [−a, a].
-    fn noise(n: usize, a: f64) -> Vec<f64> {
+    pub(crate) fn noise(n: usize, a: f64) -> Vec<f64> {
         let mut s: u64 = 0x9E37_79B9_7F4A_7C15;
         (0..n)
             .map(|_| {
