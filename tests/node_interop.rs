@@ -1558,7 +1558,8 @@ fn free_port() -> u16 {
 /// advertised schemas alone, at their rates; its acceleration blocks are the node's recording
 /// bit for bit (check_node_samples.py). Meanwhile one client vanishes mid-stream (TCP abort
 /// after 2 s) and another subscribes to everything and never reads: the node misses no
-/// deadline, drops no block and the view drops no batch. Every topic and field the shipped
+/// deadline, drops no block and the view drops no batch; a parameter set during it reaches the
+/// view as a `/parameter_events` message and a `/rosout` line. Every topic and field the shipped
 /// layout (foxglove/gearbox-sim.json) plots is advertised and in its message definition.
 #[test]
 fn foxglove_view_advertises_every_topic_and_a_vanished_client_costs_the_node_nothing() {
@@ -1602,6 +1603,19 @@ fn foxglove_view_advertises_every_topic_and_a_vanished_client_costs_the_node_not
     let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
     let vanishing = spawn(s(&[&url, "--duration", "10", "--abort-after", "2"]));
     let stalled = spawn(s(&[&url, "--duration", "8", "--stall"]));
+    // A live set while the client listens: its parameter event and log line reach the view.
+    let setter = {
+        let py = py.clone();
+        std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_secs(3));
+            params(
+                &py,
+                domain,
+                "enhanced",
+                &["set", "speed_ramp_rpm_per_s=600.0"],
+            )
+        })
+    };
     let npz = common::tmp("node-foxglove.npz");
     let (code, v) = foxglove_client(
         &py,
@@ -1613,6 +1627,7 @@ fn foxglove_view_advertises_every_topic_and_a_vanished_client_costs_the_node_not
             npz.to_str().unwrap(),
         ]),
     );
+    let set = setter.join().unwrap();
     let (code_vanishing, gone) = vanishing.join().unwrap();
     let (code_stalled, _) = stalled.join().unwrap();
     let (node_code, log) = node.wait(Duration::from_secs(40));
@@ -1649,6 +1664,8 @@ fn foxglove_view_advertises_every_topic_and_a_vanished_client_costs_the_node_not
         ("/faults", "gearbox_msgs/msg/FaultState"),
         ("/gearbox_description", "std_msgs/msg/String"),
         ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"),
+        ("/rosout", "rcl_interfaces/msg/Log"),
+        ("/parameter_events", "rcl_interfaces/msg/ParameterEvent"),
     ] {
         expected.push((t.to_string(), ty));
     }
@@ -1701,6 +1718,23 @@ fn foxglove_view_advertises_every_topic_and_a_vanished_client_costs_the_node_not
         );
         assert_eq!(topics[t]["decode_errors"], 0, "{t}");
     }
+    // ros2-client's own messages, encoded as their IDL and decoded by the advertised schema.
+    let events = &topics["/parameter_events"];
+    assert_eq!(events["decode_errors"], 0, "{events}");
+    assert!(
+        events["last"]["changed"]
+            .to_string()
+            .contains("speed_ramp_rpm_per_s"),
+        "{events}\nset: {set}"
+    );
+    let rosout = &topics["/rosout"];
+    assert_eq!(rosout["decode_errors"], 0, "{rosout}");
+    assert!(
+        rosout["last"]["msg"]
+            .as_str()
+            .is_some_and(|m| m.contains("speed_ramp_rpm_per_s")),
+        "{rosout}"
+    );
     let text = topics["/gearbox_description"]["last"]["data"]
         .as_str()
         .unwrap();

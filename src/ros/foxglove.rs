@@ -40,6 +40,30 @@ pub enum ViewMessage {
     Text(StringMsg),
     Diagnostics(DiagnosticArray),
     Clock(Clock),
+    /// Already CDR-encoded (with its encapsulation header): ros2-client's own messages
+    /// (`/rosout`, `/parameter_events`), see [`cdr_of`].
+    Cdr(Vec<u8>),
+}
+
+/// CDR (little-endian, with its encapsulation header) of a message that serialises in its
+/// IDL's field order, as ros2-client's `Log` and `ParameterEvent` do.
+pub fn cdr_of<T: Serialize>(msg: &T) -> Option<ViewMessage> {
+    let mut out = cdr::CDR_LE_HEADER.to_vec();
+    cdr_encoding::to_writer::<T, byteorder::LittleEndian, _>(&mut out, msg).ok()?;
+    Some(ViewMessage::Cdr(out))
+}
+
+/// A `/rosout` record for the view (the node's logger name, `level` as rcl_interfaces/Log's).
+pub fn log_message(logger: &str, level: u8, text: &str) -> Option<ViewMessage> {
+    cdr_of(&ros2_client::Log {
+        stamp: ros2_client::builtin_interfaces::Time::now(),
+        level,
+        name: logger.to_string(),
+        msg: text.to_string(),
+        file: String::new(),
+        function: String::new(),
+        line: 0,
+    })
 }
 
 impl ViewMessage {
@@ -59,6 +83,11 @@ impl ViewMessage {
             ViewMessage::Text(m) => enc(m, out),
             ViewMessage::Diagnostics(m) => enc(m, out),
             ViewMessage::Clock(m) => enc(m, out),
+            ViewMessage::Cdr(bytes) => {
+                out.clear();
+                out.extend_from_slice(bytes);
+                Ok(())
+            }
         }
     }
 }

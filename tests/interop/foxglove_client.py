@@ -132,6 +132,10 @@ async def main(a):
                           "window_samples": m.window_samples}
         elif subs[sub_id]["schemaName"] == "std_msgs/msg/String":
             st["last"] = {"data": m.data[:2000]}
+        elif subs[sub_id]["schemaName"] == "rcl_interfaces/msg/ParameterEvent":
+            st["last"] = {"node": m.node, "changed": [p.name for p in m.changed_parameters]}
+        elif subs[sub_id]["schemaName"] == "rcl_interfaces/msg/Log":
+            st["last"] = {"name": m.name, "level": m.level, "msg": m.msg}
         elif subs[sub_id]["schemaName"] == "gearbox_msgs/msg/FaultState":
             st["last"] = {"faults": len(m.faults), "grade": m.gear_accuracy_grade}
         else:

@@ -28,7 +28,9 @@ use crate::msgs::{
     Header, KeyValue, RosMessage, StringMsg, TachoPulses, Time, VibrationIndicators,
 };
 use crate::ros::args::{DiscoveryRange, RosEnv, ServiceFlavour};
-use crate::ros::foxglove::{FoxgloveView, ViewMessage, ViewReport, ViewSender};
+use crate::ros::foxglove::{
+    cdr_of, log_message, FoxgloveView, ViewMessage, ViewReport, ViewSender,
+};
 use crate::ros::params::{raw_descriptor, LiveChange, NodeParameters};
 use crate::ros::recorder::{RecordSender, RecordState, Recorder};
 use crate::telemetry::{
@@ -334,6 +336,7 @@ pub fn run(settings: NodeSettings, mut log: impl FnMut(&str)) -> Result<RunRepor
             events: &main_pubs.events,
             logger: &logger,
             fqn: &fqn,
+            view: view_sender(),
         },
         description: &main_pubs.description,
         diagnostics: &main_pubs.diagnostics,

@@ -103,6 +103,23 @@ pub(super) struct ParameterDesk<'a> {
     pub(super) events: &'a Publisher<raw::ParameterEvent>,
     pub(super) logger: &'a NodeLoggingHandle,
     pub(super) fqn: &'a str,
+    /// The live Foxglove view: the parameter events and log lines go to it too.
+    pub(super) view: Option<ViewSender>,
+}
+
+/// rcl_interfaces/msg/Log's levels.
+const LOG_INFO: u8 = 20;
+const LOG_WARN: u8 = 30;
+const LOG_ERROR: u8 = 40;
+
+/// The view's copy of a `/rosout` line (ros2-client's logger publishes the DDS one).
+fn view_log(view: &Option<ViewSender>, fqn: &str, level: u8, text: &str) {
+    if let Some(v) = view {
+        let logger = fqn.trim_start_matches('/').replace('/', ".");
+        if let Some(m) = log_message(&logger, level, text) {
+            v.send(vec![("/rosout".into(), m)]);
+        }
+    }
 }
 
 fn refused(reason: String) -> raw::SetParametersResult {
@@ -146,6 +163,7 @@ impl ParameterDesk<'_> {
         }
         self.parameters = trial;
         let value = self.parameters.get(name);
+        let line = format!("parameter {name} set to {value:?}");
         ros2_client::rosout!(
             *self.logger,
             ros2_client::ros2::LogLevel::Info,
@@ -163,6 +181,12 @@ impl ParameterDesk<'_> {
             }],
             deleted_parameters: vec![],
         };
+        if let Some(v) = &self.view {
+            view_log(&self.view, self.fqn, LOG_INFO, &line);
+            if let Some(m) = cdr_of(&event) {
+                v.send(vec![("/parameter_events".into(), m)]);
+            }
+        }
         let _ = self.events.async_publish(event).await;
         accepted()
     }
@@ -347,6 +371,7 @@ impl MainLoop<'_> {
                                 eprintln!("gearbox_sim: {n}");
                                 let level = ros2_client::ros2::LogLevel::Warn;
                                 ros2_client::rosout!(*self.logger, level, "{}", n);
+                                view_log(&self.view, self.desk.fqn, LOG_WARN, &n);
                             }
                             // The end of life: ERROR on /rosout and at once on /diagnostics.
                             SimNote::EndOfLife(m) => {
@@ -354,6 +379,7 @@ impl MainLoop<'_> {
                                     eprintln!("gearbox_sim: ERROR: {m}");
                                     let level = ros2_client::ros2::LogLevel::Error;
                                     ros2_client::rosout!(*self.logger, level, "{}", m);
+                                    view_log(&self.view, self.desk.fqn, LOG_ERROR, m);
                                 }
                                 self.publish_diagnostics(m.as_deref(), 0.0).await;
                                 end_of_life = m;

@@ -158,6 +158,11 @@ pub(super) fn published_topics(
     out.push((full("faults"), FaultState::TYPE_NAME));
     out.push((full("gearbox_description"), StringMsg::TYPE_NAME));
     out.push(("/diagnostics".into(), DiagnosticArray::TYPE_NAME));
+    out.push(("/rosout".into(), "rcl_interfaces/msg/Log"));
+    out.push((
+        "/parameter_events".into(),
+        "rcl_interfaces/msg/ParameterEvent",
+    ));
     if realtime_factor != 1.0 {
         out.push(("/clock".into(), Clock::TYPE_NAME));
     }
