@@ -135,8 +135,9 @@ gearbox_sim:
 
     # ---- Telemetry: virtual piezoelectric accelerometers and tachometer ----------------------
     sample_rate_hz: 51200.0           # output rate of every accelerometer (51.2 kHz: 2.56 x 20 kHz band)
-    steps_per_sample: 6               # RK4 steps per output sample (at least): 6 = 3.26 us at 51.2 kHz, the coarsest
-                                      # that keeps every sensor within 1 % in band (tests/telemetry_step.rs)
+    steps_per_sample: 5               # RK4 steps per output sample (at least): 5 = 3.91 us at 51.2 kHz, the coarsest
+                                      # that keeps every sensor within 1 % RMS and its mesh lines within 0.5 %
+                                      # in band (tests/telemetry_step.rs; 4 misses the lines by 0.03 pp)
     block_samples: 512                # samples per AccelerationBlock message (100 blocks/s at 51.2 kHz)
     tacho_pulses_per_rev: 1           # once-per-revolution tachometer on each shaft
     # One radial sensor on each bearing housing (y: the direction closest to the line of action,

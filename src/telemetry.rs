@@ -542,9 +542,10 @@ mod tests {
         let p = load(None, &["block_samples=256".into()]).unwrap();
         let tables = MeshModel::new(&p.mesh_params()).tables_for_wear(0.0);
         let mut t = Telemetry::new(&p, tables).unwrap();
-        // h divides the sample period and is not coarser than T_m / 128.
-        assert_eq!(t.decimation(), 6);
-        assert!((t.simulation().step_size() * 6.0 * 51_200.0 - 1.0).abs() < 1e-12);
+        // h divides the sample period: D = the default steps_per_sample (5), finer than the
+        // dynamics' nominal T_m / 64 (D = 3 at 5818 r/min).
+        assert_eq!(t.decimation(), 5);
+        assert!((t.simulation().step_size() * 5.0 * 51_200.0 - 1.0).abs() < 1e-12);
         let mut out = Vec::new();
         for _ in 0..4 {
             t.next_block(&mut out).unwrap();

@@ -184,6 +184,59 @@ fn friction_coefficient_is_within_physical_bounds() {
     }
 }
 
+/// Closed form: with µ at its clamp µ_max over the whole contact line (the default load makes
+/// the law's µ* exceed it everywhere) and the pair's load spread uniformly along its line, the
+/// friction per unit mesh force of a healthy helical mesh is
+/// Σ_i (k_i / k_m) µ_max (L_rec,i − L_app,i) / (L_rec,i + L_app,i), where L_rec and L_app are
+/// the lengths (along the face) of pair i's contact line beyond and before the pitch point.
+/// The line u(z) = ψ p_bt − z tan β_b (0 ≤ z ≤ b) is clipped to the path [0, L]; it crosses the
+/// pitch point u_p gradually, so the friction of a helical mesh reverses continuously — it must
+/// not step each time one of the N slices' centres crosses the pitch line.
+#[test]
+fn helical_friction_reverses_continuously_along_the_contact_line() {
+    for slices in ["mesh_slices=40", "mesh_slices=13"] {
+        let m = model(&[slices, "mesh_table_points=2048"]);
+        let t = m.tables_for_wear(0.0);
+        let g = &m.geo;
+        let (tb, l, b, pb) = (
+            g.base_helix_angle.tan(),
+            g.path_length,
+            g.face_width,
+            g.base_pitch,
+        );
+        let up = g.pitch_point_u();
+        // Length along z of {z ∈ [0, b] : lo < ψ p_bt − z tan β_b ≤ hi}.
+        let length = |psi: f64, lo: f64, hi: f64| -> f64 {
+            let u0 = psi * pb; // u at z = 0; u(b) = u0 − b tan β_b
+            let z_of = |u: f64| ((u0 - u) / tb).clamp(0.0, b);
+            (z_of(lo) - z_of(hi)).max(0.0)
+        };
+        let mut worst: f64 = 0.0;
+        for r in 0..t.len() {
+            let phase = r as f64 / t.len() as f64;
+            let s = t.sample(phase);
+            assert!(
+                (s.mu_mean - 0.15).abs() < 1e-12,
+                "the premise: µ at its clamp everywhere"
+            );
+            let mut expected = 0.0;
+            for i in 0..t.pairs() {
+                let psi = phase + i as f64;
+                let (app, rec) = (length(psi, 0.0, up), length(psi, up, l));
+                if app + rec > 0.0 && s.k_pair[i] > 0.0 {
+                    expected += s.k_pair[i] / s.k_m * 0.15 * (rec - app) / (rec + app);
+                }
+            }
+            worst = worst.max((s.friction_force - expected).abs());
+        }
+        // 1e-9 of a unit mesh force: float rounding only (the friction column is O(0.1)).
+        assert!(
+            worst < 1e-9,
+            "{slices}: friction off the closed form by {worst:.3e}"
+        );
+    }
+}
+
 #[test]
 fn summary_reports_study_contact_ratios() {
     let m = model(&[]);

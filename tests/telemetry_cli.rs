@@ -98,13 +98,13 @@ fn csv_holds_the_bag_samples() {
         rows.len()
     );
     assert_eq!(rows.len() % BLOCK, 0);
-    // Sample k is stamped ((k + 1) D − 1) h with D = 6, h = 1 / (6 f_s) (src/telemetry.rs):
-    // 16.276 µs for k = 0, then 1/f_s apart; printed to the ns.
+    // Sample k is stamped ((k + 1) D − 1) h with D = 5, h = 1 / (5 f_s) (src/telemetry.rs):
+    // 15.625 µs for k = 0, then 1/f_s apart; printed to the ns.
     for (k, r) in rows.iter().enumerate() {
         assert_eq!(r.len(), header.len(), "row {k}");
         assert_eq!(r[0].parse::<usize>().unwrap(), k);
         let t: f64 = r[1].parse().unwrap();
-        let want = ((k + 1) * 6 - 1) as f64 / (6.0 * FS);
+        let want = ((k + 1) * 5 - 1) as f64 / (5.0 * FS);
         assert!((t - want).abs() < 1.5e-9, "row {k}: t = {t}, want {want}");
         for (c, name) in order.iter().enumerate() {
             let v: f32 = r[2 + c].parse().unwrap();

@@ -3,8 +3,8 @@
 //! high-pass) against a fine-step reference, as a function of the RK4 steps per output sample
 //! (`steps_per_sample`, D).
 //!
-//! Reference: the same run at D = 32 (h = 0.61 µs at 51.2 kHz, 5.3× finer than the default
-//! D = 6). Compared: 0.2 s of every sensor after a 0.1 s start transient, noise off (it is
+//! Reference: the same run at D = 32 (h = 0.61 µs at 51.2 kHz, 6.4× finer than the default
+//! D = 5). Compared: 0.2 s of every sensor after a 0.1 s start transient, noise off (it is
 //! drawn at the output rate and would be identical anyway), in the frequency domain with each
 //! run's own timing removed (sample k is the input at (k + 1)/f_s − h, delayed by the chain:
 //! `PiezoChain::delay`), which differs between D by a few µs and is not an error of the model.
@@ -16,18 +16,24 @@
 //!
 //! | D | h | in-band RMS error | worst mesh line |
 //! |---|---|---|---|
-//! | 4 | 4.88 µs | 2.02 % | 0.76 % |
-//! | 6 | 3.26 µs | 0.69 % | 0.31 % |
-//! | 8 | 2.44 µs | 1.43 % | 0.041 % |
-//! | 16 | 1.22 µs | 0.54 % | 0.006 % |
+//! | 3 | 6.51 µs | 1.33 % | 1.91 % |
+//! | 4 | 4.88 µs | 0.55 % | 0.53 % |
+//! | 5 | 3.91 µs | 0.27 % | 0.23 % |
+//! | 6 | 3.26 µs | 0.12 % | 0.10 % |
+//! | 8 | 2.44 µs | 0.071 % | 0.029 % |
+//! | 16 | 1.22 µs | 0.025 % | 0.0018 % |
 //!
-//! The mesh lines converge at RK4's order (÷ 8–16 per halving of h); the in-band RMS error does
-//! not fall regularly below ≈ 0.5 %: a broadband part that follows the rollers' contact
-//! onsets (the Hertz law δ^(10/9) is not smooth where a roller enters the load zone), not the
-//! step's order. D = 6 is the coarsest that meets both criteria; D = 3 (6.51 µs, the dynamics'
-//! own limit `max_step_us`) and 4 do not. Before the resonance was matched (the bilinear
-//! resonance, pre-warped at 30 kHz) the mesh lines were 2.6 % off at D = 6, from the sensor
-//! model alone.
+//! Both errors converge at about RK4's order (÷ 10–16 per halving of h); the mesh lines near
+//! the bearings' axial modes (8 f_m = 18.6 kHz beside the ≈ 19 kHz mode) are the most
+//! sensitive. D = 5 is the coarsest that meets both criteria; D = 4 misses the lines by
+//! 0.03 pp (bearing 3), D = 3 (6.51 µs, the dynamics' own limit `max_step_us`) by more.
+//! Before the friction's reversal at the pitch line was made continuous along the helical
+//! contact line (src/gear/mesh.rs, `slice_sides`) the in-band error did not converge (D = 4:
+//! 2.0 %, 6: 0.69 %, 8: 1.43 %, 16: 0.54 %): whole slices switching their friction's sign at
+//! their centres made the mesh friction step 40 times per mesh period, and how those steps
+//! fell on each step grid decided the error. Before the sensor's resonance was matched (the
+//! bilinear resonance, pre-warped at 30 kHz) the mesh lines were 2.6 % off at D = 6, from the
+//! sensor model alone.
 
 use gearbox_sim::config::{load, Params};
 use gearbox_sim::sensor::piezo::PiezoChain;
@@ -136,7 +142,8 @@ fn the_default_telemetry_step_keeps_every_sensor_within_one_percent_in_band() {
     let chosen = base.telemetry.steps_per_sample;
     println!("steps/sample  h (µs)  sensor            in-band RMS error  worst mesh line");
     let mut at_chosen = None;
-    for d in [4usize, 6, 8, 16] {
+    let mut below_chosen = None;
+    for d in [3usize, 4, 5, 6, 8, 16] {
         let got = run(&base, d);
         let mut worst = (0.0f64, 0.0f64);
         for ((name, x, tx), (_, r, tr)) in got.iter().zip(&reference) {
@@ -152,8 +159,20 @@ fn the_default_telemetry_step_keeps_every_sensor_within_one_percent_in_band() {
         if d == chosen {
             at_chosen = Some(worst);
         }
+        if d + 1 == chosen {
+            below_chosen = Some(worst);
+        }
     }
     let (e, l) = at_chosen.expect("the default steps_per_sample is one of those measured");
+    // The default is the coarsest that meets both: one step per sample fewer misses one.
+    let (eb, lb) = below_chosen.expect("D − 1 is measured too");
+    assert!(
+        eb > 0.01 || lb > 0.005,
+        "D = {} also meets both ({:.3} %, {:.3} %): lower steps_per_sample",
+        chosen - 1,
+        100.0 * eb,
+        100.0 * lb
+    );
     assert!(
         e <= 0.01,
         "in-band RMS error {:.3} % at D = {chosen}",

@@ -401,6 +401,38 @@ impl MeshModel {
         Some((u.clamp(0.0, l), (inside / (2.0 * half)).min(1.0)))
     }
 
+    /// Slice j's contact at engagement ψ split at the pitch point, where the sliding reverses:
+    /// (path position of the part's middle, m; fraction of the slice's width) of its approach
+    /// part (before the pitch point, v₁ < v₂) and of its recess part, `None` where a part is
+    /// empty. On a helical pair the slice's contact segment spans Δb tan β_b of path and crosses
+    /// the pitch point gradually, so the pair's friction reverses continuously as its contact
+    /// line sweeps across the pitch line, as a continuous line does (whole slices switching
+    /// side at their centres made it step N_s times per mesh period, by ≈ 2 µ F_n / N_s each).
+    /// On a spur pair the slice is a point of the path, on one side: its whole line reverses at
+    /// once.
+    fn slice_sides(&self, j: usize, psi: f64) -> [Option<(f64, f64)>; 2] {
+        let half = 0.5 * self.slice_width * self.geo.base_helix_angle.tan();
+        if half == 0.0 {
+            let Some((u, frac)) = self.slice_u(j, psi) else {
+                return [None, None];
+            };
+            let (rho1, rho2) = self.geo.roll_distances(u);
+            let omega1 = self.params.operating.pinion_speed;
+            let recess = omega1 * rho1 >= omega1 * self.geo.speed_ratio() * rho2;
+            return if recess {
+                [None, Some((u, frac))]
+            } else {
+                [Some((u, frac)), None]
+            };
+        }
+        let u = psi * self.geo.base_pitch - self.shift(j);
+        let up = self.geo.pitch_point_u();
+        let (lo, hi) = ((u - half).max(0.0), (u + half).min(self.geo.path_length));
+        let part =
+            |a: f64, b: f64| (b > a).then(|| (0.5 * (a + b), ((b - a) / (2.0 * half)).min(1.0)));
+        [part(lo, hi.min(up)), part(lo.max(up), hi)]
+    }
+
     /// Tooth-pair stiffness K(ψ) (N/m) and its number of slices in contact (fractional).
     pub fn pair_stiffness(&self, ks: &SliceStiffness, psi: f64) -> (f64, f64) {
         let p = self.disc.profile_points;
@@ -625,18 +657,19 @@ impl MeshModel {
                     0.0
                 };
                 for j in 0..self.disc.slices {
-                    let Some((u, frac)) = self.slice_u(j, psi) else {
-                        continue;
-                    };
-                    let (rho1, rho2) = self.geo.roll_distances(u);
-                    let (v1, v2) = (omega1 * rho1, omega2 * rho2);
-                    let side = usize::from(v1 >= v2);
-                    let a = &mut acc[side];
-                    a.mu_ref += frac * self.law.unclamped(q, v1 - v2, 0.5 * (v1 + v2));
-                    a.rho1 += frac * rho1;
-                    a.rho2 += frac * rho2;
-                    a.z += frac * (self.slice_z[j] - half_b);
-                    counts[side] += frac;
+                    for (side, part) in self.slice_sides(j, psi).into_iter().enumerate() {
+                        let Some((u, frac)) = part else {
+                            continue;
+                        };
+                        let (rho1, rho2) = self.geo.roll_distances(u);
+                        let (v1, v2) = (omega1 * rho1, omega2 * rho2);
+                        let a = &mut acc[side];
+                        a.mu_ref += frac * self.law.unclamped(q, v1 - v2, 0.5 * (v1 + v2));
+                        a.rho1 += frac * rho1;
+                        a.rho2 += frac * rho2;
+                        a.z += frac * (self.slice_z[j] - half_b);
+                        counts[side] += frac;
+                    }
                 }
                 for side in 0..2 {
                     let c = counts[side];
