@@ -170,3 +170,26 @@ fn params_command_prints_a_loadable_file() {
     ]);
     assert_eq!(code, 0, "{err}");
 }
+
+/// `run --fleet` with a bad entry stops before any node exists: status 2 and the entry's
+/// index and key; a missing fleet file and `-r __ns:=` beside `--fleet` likewise.
+#[test]
+fn a_bad_fleet_entry_is_refused_with_its_index_and_key() {
+    let fleet = tmp("bad-fleet.yaml");
+    std::fs::write(
+        &fleet,
+        "instances:\n  - namespace: /gb1\n  - namespace: /gb2\n    set: {sped_rpm: 3000}\n",
+    )
+    .unwrap();
+    let f = fleet.to_str().unwrap();
+    let (code, _, err) = run(&["run", "--fleet", f, "--duration", "1"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("instances[1].set.sped_rpm"), "{err}");
+    assert!(!err.contains("on ROS domain"), "no node started: {err}");
+    let (code, _, err) = run(&["run", "--fleet", "/nonexistent/fleet.yaml"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("/nonexistent/fleet.yaml"), "{err}");
+    let (code, _, err) = run(&["run", "--fleet", f, "--ros-args", "-r", "__ns:=/x"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("__ns"), "{err}");
+}

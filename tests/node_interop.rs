@@ -191,9 +191,14 @@ fn read_report(path: &Path) -> Value {
 /// tests/interop/check_node_samples.py: the blocks a peer received (NPZ) against the node's
 /// recording `bag`, its JSON.
 fn check_node_samples(py: &Path, npz: &Path, bag: &str) -> Value {
+    check_node_samples_in(py, npz, bag, "/")
+}
+
+/// [`check_node_samples`] for a node in namespace `ns`.
+fn check_node_samples_in(py: &Path, npz: &Path, bag: &str, ns: &str) -> Value {
     let out = Command::new(py)
         .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/interop/check_node_samples.py"))
-        .args([npz.to_str().unwrap(), bag])
+        .args([npz.to_str().unwrap(), bag, ns])
         .output()
         .unwrap();
     serde_json::from_slice(&out.stdout)
@@ -1856,4 +1861,158 @@ fn foxglove_port_in_use_or_unparsable_stops_the_start() {
     let (code, _, err) = common::run(&["run", "--duration", "1", "--set", "foxglove_address=here"]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("foxglove_address"), "{err}");
+}
+
+/// A fleet in one process (`run --fleet`): two gearboxes, each a node in its own namespace
+/// with its own parameters (the second at 3000 r/min and worn to 1e8 cycles), services and
+/// recording, both on one DDS participant. A Cyclone peer sees both nodes announced by the
+/// same participant, reads each one's parameters through its own services, gets each one's
+/// accelerations without a gap and its ground truth at its own speed and wear, and the
+/// samples it got from /gb2 are /gb2's recording bit for bit. Both run at real time with 0
+/// deadline misses (the release binary: two gearboxes take ≈ 0.8 of this machine's 2 cores).
+#[test]
+fn a_fleet_runs_two_gearboxes_in_their_namespaces_on_one_participant() {
+    let Some(py) = peer_python() else { return };
+    let _one = serial();
+    let domain = 142;
+    let dir = common::tmp(&format!("fleet-{}", rand_suffix()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let fleet = dir.join("fleet.yaml");
+    std::fs::write(
+        &fleet,
+        "instances:\n  - namespace: /gb1\n  - namespace: /plant/gb2\n    set: {speed_rpm: 3000, wear_cycles: 1.0e8}\n",
+    )
+    .unwrap();
+    let report = dir.join("report.json");
+    let record_dir = format!("record_dir={}", dir.join("bags").display());
+    let node = NodeProc::start(
+        domain,
+        &[
+            "run",
+            "--fleet",
+            fleet.to_str().unwrap(),
+            "--duration",
+            "20",
+            "--set",
+            "record=true",
+            "--set",
+            &record_dir,
+            "--report-json",
+            report.to_str().unwrap(),
+        ],
+        &[],
+    );
+    let listen = |ns: &str, npz: Option<&Path>| {
+        let mut args = vec![
+            "subscribe".to_string(),
+            "--ns".into(),
+            ns.into(),
+            "--topics".into(),
+            "accel/bearing1_radial,state".into(),
+            "--duration".into(),
+            "6".into(),
+        ];
+        if let Some(p) = npz {
+            args.extend(["--samples-out".into(), p.display().to_string()]);
+        }
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        peer_spawn(&py, domain, &a)
+    };
+    let (code, d) = peer(
+        &py,
+        domain,
+        &[
+            "discovery",
+            "--duration",
+            "4",
+            "--expect",
+            "/gb1/gearbox_sim,/plant/gb2/gearbox_sim",
+        ],
+    );
+    assert_eq!(code, 0, "{d}");
+    assert_eq!(d["ok"], true, "{d}");
+    let ours: Vec<&Value> = d["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|n| n["name"] == "gearbox_sim")
+        .collect();
+    assert_eq!(ours.len(), 2, "{d}");
+    assert_eq!(
+        ours[0]["participant_gid"], ours[1]["participant_gid"],
+        "one participant for the fleet: {d}"
+    );
+    for (fqn, rpm, wear) in [
+        ("/gb1/gearbox_sim", 5818.0, 0.0),
+        ("/plant/gb2/gearbox_sim", 3000.0, 1e8),
+    ] {
+        let (code, v) = peer(
+            &py,
+            domain,
+            &[
+                "params",
+                "--node",
+                fqn,
+                "--timeout",
+                "15",
+                "get",
+                "speed_rpm",
+                "wear_cycles",
+            ],
+        );
+        assert_eq!(code, 0, "{fqn}: {v}");
+        assert_eq!(v["values"][0]["value"], rpm, "{fqn}: {v}");
+        assert_eq!(v["values"][1]["value"], wear, "{fqn}: {v}");
+    }
+    // Listening after the other peers are done: two real-time gearboxes and two decoding
+    // peers fill this machine's 2 cores already.
+    let npz = dir.join("gb2.npz");
+    let (l1, l2) = (listen("/gb1", None), listen("/plant/gb2", Some(&npz)));
+    for (ns, listener, rpm, wear) in [("/gb1", l1, 5818.0, 0.0), ("/plant/gb2", l2, 3000.0, 1e8)] {
+        let (code, s) = listener.join().unwrap();
+        assert_eq!(code, 0, "{ns}: {s}");
+        let t = &s["topics"]["accel/bearing1_radial"];
+        assert_eq!(t["gaps"], 0, "{ns}: {t}");
+        assert!(t["count"].as_u64().unwrap() >= 500, "{ns}: {t}");
+        let series = s["topics"]["state"]["series"].as_array().unwrap();
+        assert!(!series.is_empty(), "{ns}: {s}");
+        // [stamp, pinion_speed_rpm, wear_cycles, mesh_frequency_hz]; z1 = 24. The speed is
+        // the pinion's instantaneous one at each block's end, its torsional vibration included:
+        // at 3000 r/min a 10 ms block is 12 whole mesh periods, so every sample meets the worn
+        // mesh's oscillation at one phase (+2.4 % at 1e8); within 5 %. f_m is the nominal one.
+        for row in series {
+            assert!(
+                (row[1].as_f64().unwrap() / rpm - 1.0).abs() < 0.05,
+                "{ns}: {row}"
+            );
+            assert_eq!(row[2].as_f64().unwrap(), wear, "{ns}: {row}");
+            let f_m = row[3].as_f64().unwrap();
+            assert!((f_m - rpm * 24.0 / 60.0).abs() < 1.0, "{ns}: f_m {f_m}");
+        }
+    }
+    let (code, log) = node.wait(Duration::from_secs(40));
+    assert_eq!(code, 0, "{log}");
+    let r = read_report(&report);
+    let instances = r["instances"].as_array().unwrap();
+    assert_eq!(instances.len(), 2, "{r}");
+    for (inst, ns) in instances.iter().zip(["/gb1", "/plant/gb2"]) {
+        assert_eq!(inst["namespace"], ns, "{r}");
+        assert_eq!(inst["blocks_published"], 2000, "{inst}");
+        assert_eq!(inst["deadline_misses"], 0, "{inst}");
+        assert_eq!(inst["dropped_blocks"], 0, "{inst}");
+        let bags = inst["bags"].as_array().unwrap();
+        assert_eq!(bags.len(), 1, "{inst}");
+        let want = dir.join("bags").join(ns.trim_start_matches('/'));
+        assert!(
+            Path::new(bags[0].as_str().unwrap()).starts_with(&want),
+            "{ns} records under record_dir/<namespace>: {inst}"
+        );
+    }
+    assert_eq!(r["deadline_misses"], 0, "{r}");
+    let bag = instances[1]["bags"][0].as_str().unwrap();
+    let check = check_node_samples_in(&py, &npz, bag, "/plant/gb2");
+    assert_eq!(check["ok"], true, "{check}");
+    assert!(check["compared_blocks"].as_u64().unwrap() >= 500, "{check}");
+    assert_eq!(check["mismatched_blocks"], 0, "{check}");
+    assert_eq!(check["missing_in_bag"], 0, "{check}");
 }

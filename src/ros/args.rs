@@ -75,7 +75,7 @@ fn valid_node_name(s: &str) -> bool {
         && !s.starts_with(|c: char| c.is_ascii_digit())
 }
 
-fn valid_namespace(s: &str) -> bool {
+pub(crate) fn valid_namespace(s: &str) -> bool {
     s.starts_with('/')
         && (s == "/"
             || (!s.ends_with('/')

@@ -14,7 +14,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 
-def main(npz_path, bag):
+def main(npz_path, bag, ns="/"):
     data = np.load(npz_path)
     files = sorted(glob.glob(os.path.join(bag, "*.mcap"))) if os.path.isdir(bag) else [bag]
     recorded = {}  # topic -> {first_sample_index: float32 samples}
@@ -29,7 +29,8 @@ def main(npz_path, bag):
     out = {"ok": True, "compared_blocks": 0, "mismatched_blocks": 0, "missing_in_bag": 0, "topics": {}}
     keys = sorted(k[: -len("__samples")] for k in data.files if k.endswith("__samples"))
     for key in keys:
-        topic = "/" + key.replace("_", "/", 1)  # accel_bearing1_radial -> /accel/bearing1_radial
+        # accel_bearing1_radial -> <ns>/accel/bearing1_radial
+        topic = ns.rstrip("/") + "/" + key.replace("_", "/", 1)
         samples = data[key + "__samples"]
         firsts = data[key + "__first_index"]
         lens = data[key + "__block_len"]
@@ -58,4 +59,4 @@ def main(npz_path, bag):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], sys.argv[2])
+    main(sys.argv[1], sys.argv[2], *sys.argv[3:4])  # [NAMESPACE], default /

@@ -64,6 +64,9 @@ pub struct NodeSettings {
     pub duration: Option<f64>,
     /// Topic remaps (from, to), from `-r`.
     pub remaps: Vec<(String, String)>,
+    /// Publish `/clock` when the pace is not real time (in a fleet only the first instance
+    /// does: the instances share one pace).
+    pub clock: bool,
 }
 
 /// Why the node stopped.
@@ -138,29 +141,94 @@ use workers::*;
 
 /// Runs the node until the duration, a signal or a model error; the bag is finalised.
 pub fn run(settings: NodeSettings, mut log: impl FnMut(&str)) -> Result<RunReport, NodeError> {
-    let realtime_factor = settings.params.node.realtime_factor;
     // The live Foxglove view first: a port in use stops the start before anything exists.
-    let view = match settings.params.node.foxglove {
-        Some(address) => {
-            let topics = published_topics(&settings, realtime_factor);
-            let v = FoxgloveView::start(address, &topics).map_err(NodeError::Setup)?;
-            log(&format!(
-                "foxglove view on ws://{} ({} topics; layout foxglove/gearbox-sim.json)",
-                v.address(),
-                topics.len()
-            ));
-            Some(v)
-        }
-        None => None,
+    let view = start_view(&settings, &mut log)?;
+    let context = new_context(&settings.env)?;
+    run_in(&context, settings, view, log)
+}
+
+/// Runs a fleet of nodes on one DDS participant (`gearbox-sim run --fleet`), each on its own
+/// threads, until each has stopped; `log` gets each instance's namespace and line. Every live
+/// view is started before anything else, so a port in use stops the whole start. Each entry of
+/// the result is that instance's report, or why it could not start.
+pub fn run_fleet(
+    fleet: Vec<NodeSettings>,
+    log: impl Fn(&str, &str) + Sync,
+) -> Result<Vec<Result<RunReport, NodeError>>, NodeError> {
+    let Some(first) = fleet.first() else {
+        return Ok(Vec::new());
     };
-    let view_sender = || view.as_ref().map(FoxgloveView::sender);
-    // The participant: loopback only when the environment says so.
-    let mut builder = rustdds::DomainParticipantBuilder::new(settings.env.domain_id);
-    if settings.env.range == DiscoveryRange::Localhost {
+    let env = first.env.clone();
+    let mut views = Vec::with_capacity(fleet.len());
+    for s in &fleet {
+        views.push(start_view(s, |m: &str| log(&s.namespace, m))?);
+    }
+    let context = new_context(&env)?;
+    let log = &log;
+    let context = &context;
+    Ok(std::thread::scope(|scope| {
+        let handles: Vec<_> = fleet
+            .into_iter()
+            .zip(views)
+            .map(|(s, view)| {
+                let ns = s.namespace.clone();
+                std::thread::Builder::new()
+                    .name(format!("node {ns}"))
+                    .spawn_scoped(scope, move || {
+                        run_in(context, s, view, |m: &str| log(&ns, m))
+                    })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| match h {
+                Ok(h) => h
+                    .join()
+                    .unwrap_or_else(|_| Err(NodeError::Setup("the node's thread panicked".into()))),
+                Err(e) => Err(NodeError::Setup(format!("node thread: {e}"))),
+            })
+            .collect()
+    }))
+}
+
+/// The live Foxglove view of `settings`, when it asks for one.
+fn start_view(
+    settings: &NodeSettings,
+    mut log: impl FnMut(&str),
+) -> Result<Option<FoxgloveView>, NodeError> {
+    let Some(address) = settings.params.node.foxglove else {
+        return Ok(None);
+    };
+    let topics = published_topics(settings, settings.params.node.realtime_factor);
+    let v = FoxgloveView::start(address, &topics).map_err(NodeError::Setup)?;
+    log(&format!(
+        "foxglove view on ws://{} ({} topics; layout foxglove/gearbox-sim.json)",
+        v.address(),
+        topics.len()
+    ));
+    Ok(Some(v))
+}
+
+/// The DDS participant and its ROS 2 context: loopback only when the environment says so.
+fn new_context(env: &RosEnv) -> Result<Context, NodeError> {
+    let mut builder = rustdds::DomainParticipantBuilder::new(env.domain_id);
+    if env.range == DiscoveryRange::Localhost {
         builder = builder.with_only_networks([std::net::IpAddr::from([127, 0, 0, 1])]);
     }
     let participant = builder.build().map_err(ros_err)?;
-    let context = Context::from_domain_participant(participant).map_err(ros_err)?;
+    Context::from_domain_participant(participant).map_err(ros_err)
+}
+
+/// Runs one node in `context` (with its live view, if any) until the duration, a signal or a
+/// model error; the bag is finalised.
+fn run_in(
+    context: &Context,
+    settings: NodeSettings,
+    view: Option<FoxgloveView>,
+    mut log: impl FnMut(&str),
+) -> Result<RunReport, NodeError> {
+    let realtime_factor = settings.params.node.realtime_factor;
+    let view_sender = || view.as_ref().map(FoxgloveView::sender);
     let options = NodeOptions::new()
         .enable_rosout(true)
         .start_parameter_services(false);
@@ -176,7 +244,7 @@ pub fn run(settings: NodeSettings, mut log: impl FnMut(&str)) -> Result<RunRepor
         ServiceFlavour::Cyclone => ServiceMapping::Cyclone,
     };
     let servers = ParameterServers::create(&mut node, &fqn, mapping)?;
-    let main_pubs = MainPublishers::create(&mut node, &context, &settings)?;
+    let main_pubs = MainPublishers::create(&mut node, context, &settings)?;
     let pubs = make_publishers(&mut node, &settings, realtime_factor)?;
     let indicators = if settings.params.node.indicator_rate_hz > 0.0 {
         let live = LiveIndicators::new(

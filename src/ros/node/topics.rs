@@ -109,7 +109,7 @@ pub(super) fn make_publishers(
         .create_publisher(&t, Some(q.clone()))
         .map_err(ros_err)?;
     names.insert("faults".into(), full);
-    let clock = if realtime_factor != 1.0 {
+    let clock = if realtime_factor != 1.0 && s.clock {
         let q = ros2_client::QosProfile::publisher_default()
             .history(History::KeepLast { depth: 1 })
             .reliability_best_effort();
@@ -163,7 +163,7 @@ pub(super) fn published_topics(
         "/parameter_events".into(),
         "rcl_interfaces/msg/ParameterEvent",
     ));
-    if realtime_factor != 1.0 {
+    if realtime_factor != 1.0 && s.clock {
         out.push(("/clock".into(), Clock::TYPE_NAME));
     }
     out
