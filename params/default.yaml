@@ -109,6 +109,11 @@ gearbox_sim:
     wheel_bearing_node_mass_kg: 0.6
     # Damping ratios: c = 2 zeta sqrt(k m_e) per connection (k: mean / reference stiffness).
     mesh_damping_ratio: 0.07          # mid of the 0.03-0.17 range measured for spur/helical meshes (Kahraman & Singh 1991 use 0.07)
+    # Where the mesh damper acts: "contact" = only while a flank is engaged (the oil film and the
+    # teeth's material damping act through the contact, not across the backlash); "ungated" =
+    # always, SPEC section 5's F_m = c_m x_n' + k_m f(x_n) (the study; params/study.yaml). The same
+    # at the rated load, where the teeth never separate; docs/model.md "Mesh damping".
+    mesh_damping_model: "contact"
     shaft_damping_ratio: 0.02         # steel shaft structural damping, 1-3 %
     bearing_damping_ratio: 0.05       # oil-film + housing damping of rolling bearings, 2-8 % in rotor-bearing models
     # Backlash: normal backlash 60 um (DIN 3967 cd25-class fit for m_n = 2, a = 74.5 mm), half-width

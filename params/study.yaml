@@ -8,6 +8,7 @@ gearbox_sim:
   ros__parameters:
     speed_rpm: 5818.0
     load_torque_nm: 198.0
+    mesh_damping_model: "ungated"     # SPEC section 5's F_m = c_m x_n' + k_m f(x_n)
     gear_accuracy_grade: 0
     pinion_runout_um: 0.0
     wheel_runout_um: 0.0

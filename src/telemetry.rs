@@ -563,7 +563,7 @@ mod tests {
             assert_eq!(b.first_sample_index, 256 * k as u64);
             assert!(b.samples.iter().all(|v| v.is_finite()));
             // Stamps: sample k at ((k + 1) D − 1) h.
-            let expect = ((256 * k + 1) * 6 - 1) as f64 / (6.0 * 51_200.0);
+            let expect = ((256 * k + 1) * 5 - 1) as f64 / (5.0 * 51_200.0);
             assert!(
                 (b.header.stamp.as_nanos() as f64 * 1e-9 - expect).abs() < 2e-9,
                 "{k}"

@@ -30,7 +30,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
 use crate::dynamics::bearing::{BearingDefect, BearingSet, DefectKind};
-use crate::dynamics::model::GearboxParams;
+use crate::dynamics::model::{GearboxParams, MeshDampingModel};
 use crate::dynamics::simulator::CageSlip;
 use crate::error::ConfigError;
 use crate::gear::fault::{FaultError, ToothFault};
@@ -106,6 +106,7 @@ pub struct RawParams {
     pub pinion_bearing_node_mass_kg: f64,
     pub wheel_bearing_node_mass_kg: f64,
     pub mesh_damping_ratio: f64,
+    pub mesh_damping_model: String,
     pub shaft_damping_ratio: f64,
     pub bearing_damping_ratio: f64,
     pub backlash_half_width_um: f64,

@@ -567,6 +567,17 @@ impl RawParams {
             ],
             bearings: [pinion.validate(c)?, wheel.validate(c)?],
             mesh_damping_ratio: ratio("mesh_damping_ratio", self.mesh_damping_ratio)?,
+            mesh_damping_model: match self.mesh_damping_model.as_str() {
+                "contact" => MeshDampingModel::Contact,
+                "ungated" => MeshDampingModel::Ungated,
+                other => {
+                    return Err(c.err(
+                        "mesh_damping_model",
+                        format!("\"{other}\""),
+                        "must be \"contact\" or \"ungated\"",
+                    ))
+                }
+            },
             shaft_damping_ratio: ratio("shaft_damping_ratio", self.shaft_damping_ratio)?,
             bearing_damping_ratio: ratio("bearing_damping_ratio", self.bearing_damping_ratio)?,
             backlash_half_width: c.range(

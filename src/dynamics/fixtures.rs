@@ -4,7 +4,7 @@
 use std::f64::consts::PI;
 
 use super::bearing::BearingParams;
-use super::model::{DynamicsParams, GearboxParams};
+use super::model::{DynamicsParams, GearboxParams, MeshDampingModel};
 
 const MM: f64 = 1e-3;
 const DEG: f64 = PI / 180.0;
@@ -44,6 +44,7 @@ pub(crate) fn gearbox_params() -> GearboxParams {
             spans: [40.0 * MM, 40.0 * MM, 45.0 * MM, 45.0 * MM],
             bearings: bearings(),
             mesh_damping_ratio: 0.07,
+            mesh_damping_model: MeshDampingModel::Contact,
             shaft_damping_ratio: 0.02,
             bearing_damping_ratio: 0.05,
             backlash_half_width: 30.0 * 1e-6,

@@ -75,6 +75,8 @@ pub struct DynamicsParams {
     pub bearings: [BearingParams; 2],
     /// Mesh damping ratio ζ_m, dimensionless.
     pub mesh_damping_ratio: f64,
+    /// Where the mesh damper acts: always, or only while a flank is in contact.
+    pub mesh_damping_model: MeshDampingModel,
     /// Shaft damping ratio ζ_s, dimensionless.
     pub shaft_damping_ratio: f64,
     /// Bearing (support) damping ratio ζ_b, dimensionless.
@@ -91,6 +93,28 @@ pub struct DynamicsParams {
     /// h ≤ h_max (the explicit step's stability and accuracy are set by the stiffest mode,
     /// not by the mesh period).
     pub max_step: f64,
+}
+
+/// Where the mesh damper c_m v_n acts.
+///
+/// The mesh damping stands for the lubricant film and the teeth's material damping, both of
+/// which act through the contact; with the teeth apart (inside the backlash) neither carries
+/// a force. SPEC §5 (the study) writes F_m = c_m ẋ_n + k_m f(x_n), the damper ungated, as
+/// Kahraman & Singh's backlash models do for their analytical convenience (J. Sound Vib. 142
+/// (1990) 49–75); in a separation that damper pulls the flanks together with −80 … −380 N at
+/// light load. A damper that acts only in contact is the backlash-dependent damping of e.g.
+/// Liu & Liu (J. Vibroeng. 21 (2019), "non-linear damping under no lubrication condition"),
+/// who show the two differ exactly when the teeth separate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MeshDampingModel {
+    /// F_m = c_m v_n + k_m f(x_n) at every approach (SPEC §5, the study).
+    Ungated,
+    /// F_m = [contact] c_m v_n + k_m f(x_n): the damper acts while a drive or back flank is
+    /// engaged (the engaged stiffness k_e > 0) and not inside the backlash; and an engaged
+    /// flank's force never changes sign (a unilateral contact pushes, it does not pull: the
+    /// linear dashpot's tension as the flanks part, which Hunt & Crossley (J. Appl. Mech. 42
+    /// (1975) 440–445) point out, is clipped).
+    Contact,
 }
 
 /// Everything [`GearboxModel`] is built from (SI), the gear geometry already derived and
@@ -253,6 +277,8 @@ pub struct GearboxModel {
     pub te_amplitude: f64,
     /// Mesh damping ratio ζ_m.
     pub mesh_damping_ratio: f64,
+    /// Where the mesh damper acts.
+    pub mesh_damping_model: MeshDampingModel,
     /// Equivalent mesh mass m_e, kg.
     pub mesh_mass: f64,
     /// Effects switched on.
@@ -472,6 +498,7 @@ impl GearboxModel {
             backlash: d.backlash_half_width,
             te_amplitude: d.static_te_amplitude,
             mesh_damping_ratio: d.mesh_damping_ratio,
+            mesh_damping_model: d.mesh_damping_model,
             mesh_mass,
             switches,
             nominal_speed: params.operating.pinion_speed,
@@ -658,10 +685,18 @@ impl GearboxModel {
                 (0.0, 0.0)
             }
         };
+        let force = match self.mesh_damping_model {
+            MeshDampingModel::Ungated => c_mesh * v_n + f_e,
+            // An engaged flank pushes, never pulls: the drive flank's force ≥ 0, the back
+            // flank's ≤ 0 (the spring–dashpot's tension as the flanks part is clipped).
+            MeshDampingModel::Contact if k_e > 0.0 && f_e >= 0.0 => (c_mesh * v_n + f_e).max(0.0),
+            MeshDampingModel::Contact if k_e > 0.0 => (c_mesh * v_n + f_e).min(0.0),
+            MeshDampingModel::Contact => 0.0,
+        };
         MeshState {
             x_n,
             v_n,
-            force: c_mesh * v_n + f_e,
+            force,
             k_m,
             k_engaged: k_e,
             e: ex.e,
