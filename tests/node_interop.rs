@@ -1144,8 +1144,10 @@ fn end_of_life_hold_reports_the_limit_and_a_new_gear_ends_it() {
         domain,
         &[
             "run",
+            // Room for the eight peer runs below on a loaded machine (next to a busy core
+            // they took more than 12 s, and the last found the node gone).
             "--duration",
-            "12",
+            "25",
             "--report-json",
             report.to_str().unwrap(),
             "--ros-args",
@@ -1275,7 +1277,7 @@ fn end_of_life_hold_reports_the_limit_and_a_new_gear_ends_it() {
     assert_eq!(code, 0, "{log}");
     let r = read_report(&report);
     assert_eq!(r["stop"], "duration", "{r}");
-    assert_eq!(r["blocks_published"], 1200, "{r}");
+    assert_eq!(r["blocks_published"], 2500, "{r}");
     assert_eq!(r["deadline_misses"], 0, "{r}");
 }
 
