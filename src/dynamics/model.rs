@@ -109,7 +109,7 @@ pub struct DynamicsParams {
 pub enum MeshDampingModel {
     /// F_m = c_m v_n + k_m f(x_n) at every approach (SPEC §5, the study).
     Ungated,
-    /// F_m = [contact] c_m v_n + k_m f(x_n): the damper acts while a drive or back flank is
+    /// F_m = \[contact\] c_m v_n + k_m f(x_n): the damper acts while a drive or back flank is
     /// engaged (the engaged stiffness k_e > 0) and not inside the backlash; and an engaged
     /// flank's force never changes sign (a unilateral contact pushes, it does not pull: the
     /// linear dashpot's tension as the flanks part, which Hunt & Crossley (J. Appl. Mech. 42
