@@ -2018,3 +2018,71 @@ fn a_fleet_runs_two_gearboxes_in_their_namespaces_on_one_participant() {
     assert_eq!(check["mismatched_blocks"], 0, "{check}");
     assert_eq!(check["missing_in_bag"], 0, "{check}");
 }
+
+/// SIGTERM to a fleet: every instance stops on it and finalises its own recording under
+/// record_dir/<namespace> (metadata.yaml with the count of what the bag holds), exit 0.
+#[test]
+fn sigterm_finalises_every_recording_of_a_fleet() {
+    let Some(_py) = peer_python() else { return };
+    let _one = serial();
+    let dir = common::tmp(&format!("fleet-sig-{}", rand_suffix()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let fleet = dir.join("fleet.yaml");
+    std::fs::write(
+        &fleet,
+        "instances:\n  - namespace: /gb1\n  - namespace: /gb2\n    set: {speed_rpm: 4000}\n",
+    )
+    .unwrap();
+    let record_dir = format!("record_dir={}", dir.join("bags").display());
+    let report = dir.join("report.json");
+    let node = NodeProc::start(
+        143,
+        &[
+            "run",
+            "--fleet",
+            fleet.to_str().unwrap(),
+            "--set",
+            "record=true",
+            "--set",
+            &record_dir,
+            "--report-json",
+            report.to_str().unwrap(),
+        ],
+        &[],
+    );
+    node.wait_for_log(
+        "gearbox-sim /gb2: node /gb2/gearbox_sim",
+        Duration::from_secs(30),
+    );
+    std::thread::sleep(Duration::from_secs(3));
+    node.signal("TERM");
+    let (code, log) = node.wait(Duration::from_secs(20));
+    assert_eq!(code, 0, "{log}");
+    let r = read_report(&report);
+    for (inst, ns) in r["instances"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(["gb1", "gb2"])
+    {
+        assert_eq!(inst["stop"], "SIGTERM", "{inst}");
+        let bags: Vec<PathBuf> = std::fs::read_dir(dir.join("bags").join(ns))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        assert_eq!(bags.len(), 1, "{ns}: {bags:?}");
+        assert_eq!(inst["bags"][0].as_str(), bags[0].to_str(), "{inst}");
+        let meta =
+            std::fs::read_to_string(bags[0].join("metadata.yaml")).expect("metadata.yaml written");
+        let mut n = 0u64;
+        for m in gearbox_sim::bag::BagReader::open(&bags[0]).unwrap() {
+            m.unwrap();
+            n += 1;
+        }
+        assert!(n >= 8 * 200, "{ns}: {n} messages in ~3 s");
+        assert!(
+            meta.contains(&format!("message_count: {n}")),
+            "{ns}: {meta}"
+        );
+    }
+}
