@@ -467,8 +467,10 @@ fn parameters_work_in_both_service_mappings() {
         assert!((fm - 1200.0).abs() < 1e-6, "{mapping}: state f_m {fm}");
         if mapping == "enhanced" {
             // `gearbox_description` (std_msgs/String, transient local, keep last 1): a late
-            // subscriber gets the text of the parameters as they are now, republished after the
-            // speed set: f_m = z1 n / 60 = 24 · 3000 / 60 = 1200 Hz, and the params file.
+            // subscriber gets the text of the parameters as they are now, and only that, though
+            // it was published at start and again after the speed set: f_m = z1 n / 60 =
+            // 24 · 3000 / 60 = 1200 Hz, and the params file. The reader keeps 10 (rclcpp's
+            // default depth) and waits 4 s for a second text, so a superseded one would show.
             let (code, e) = peer(
                 &py,
                 domain,
@@ -479,14 +481,24 @@ fn parameters_work_in_both_service_mappings() {
                     "--durability",
                     "transient_local",
                     "--depth",
-                    "1",
-                    "--count",
-                    "1",
-                    "--timeout",
                     "10",
+                    "--count",
+                    "2",
+                    "--timeout",
+                    "4",
                 ],
             );
-            assert_eq!(code, 0, "{e}");
+            // The peer's timeout (exit 3): one text of the two asked for.
+            assert_eq!(code, 3, "{e}");
+            assert_eq!(
+                e["count"], 1,
+                "a late joiner got more than the current text: {e}"
+            );
+            assert_eq!(
+                e["matched_writers"].as_array().map(Vec::len),
+                Some(1),
+                "{e}"
+            );
             assert_eq!(e["dds_type"], "std_msgs::msg::dds_::String_", "{e}");
             let text = e["messages"][0]["data"].as_str().unwrap_or_default();
             for line in [

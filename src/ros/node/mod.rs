@@ -394,31 +394,36 @@ fn run_in(
         .build()
         .map_err(|e| NodeError::Setup(format!("async runtime: {e}")))?;
     let spinner = node.spinner().map_err(ros_err)?;
-    let main_loop = MainLoop {
-        servers: &servers,
-        desk: ParameterDesk {
-            parameters,
-            commands: cmd_tx,
-            record: recorder.sender(),
-            recording: &recording,
-            events: &main_pubs.events,
-            logger: &logger,
-            fqn: &fqn,
-            view: view_sender(),
-        },
-        description: &main_pubs.description,
-        diagnostics: &main_pubs.diagnostics,
-        stats: &stats,
-        recorder: &recorder,
-        notes: notes_rx,
-        logger: &logger,
-        realtime_factor,
-        end_of_life: params.node.end_of_life,
-        view: view_sender(),
-        description_topic: full_topic(&settings.namespace, "gearbox_description", &settings.remaps),
-    };
     let stop_reason = runtime.block_on(async {
         let spin = tokio::spawn(spinner.spin());
+        let main_loop = MainLoop {
+            servers: &servers,
+            desk: ParameterDesk {
+                parameters,
+                commands: cmd_tx,
+                record: recorder.sender(),
+                recording: &recording,
+                events: &main_pubs.events,
+                logger: &logger,
+                fqn: &fqn,
+                view: view_sender(),
+            },
+            description: main_pubs.description,
+            node: &mut node,
+            diagnostics: &main_pubs.diagnostics,
+            stats: &stats,
+            recorder: &recorder,
+            notes: notes_rx,
+            logger: &logger,
+            realtime_factor,
+            end_of_life: params.node.end_of_life,
+            view: view_sender(),
+            description_topic: full_topic(
+                &settings.namespace,
+                "gearbox_description",
+                &settings.remaps,
+            ),
+        };
         let reason = main_loop
             .run(|| sim_thread.is_finished(), || pub_thread.is_finished())
             .await;

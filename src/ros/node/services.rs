@@ -235,7 +235,9 @@ fn decoded<T, E>(request: Result<T, E>, stats: &Stats) -> Option<T> {
 pub(super) struct MainLoop<'a> {
     pub(super) servers: &'a ParameterServers,
     pub(super) desk: ParameterDesk<'a>,
-    pub(super) description: &'a Publisher<StringMsg>,
+    pub(super) description: super::topics::DescriptionWriter,
+    /// The node, for the description's new writers.
+    pub(super) node: &'a mut Node,
     pub(super) diagnostics: &'a Publisher<DiagnosticArray>,
     pub(super) stats: &'a Stats,
     pub(super) recorder: &'a Recorder,
@@ -301,12 +303,15 @@ impl MainLoop<'_> {
             if std::mem::take(&mut stale) {
                 let text = self.desk.parameters.description_text();
                 if text != described {
-                    let message = StringMsg { data: text.clone() };
                     if let Some(v) = &self.view {
-                        let m = ViewMessage::Text(message.clone());
+                        let m = ViewMessage::Text(StringMsg { data: text.clone() });
                         v.send(vec![(self.description_topic.clone(), m)]);
                     }
-                    let _ = self.description.async_publish(message).await;
+                    if let Err(e) = self.description.publish(self.node, text.clone()).await {
+                        eprintln!("gearbox_sim: {e}");
+                        let level = ros2_client::ros2::LogLevel::Warn;
+                        ros2_client::rosout!(*self.logger, level, "{}", e);
+                    }
                     described = text;
                 }
             }

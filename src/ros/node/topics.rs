@@ -197,7 +197,40 @@ pub(super) fn make_indicator_publishers(
 pub(super) struct MainPublishers {
     pub(super) events: Publisher<raw::ParameterEvent>,
     pub(super) diagnostics: Publisher<DiagnosticArray>,
-    pub(super) description: Publisher<StringMsg>,
+    pub(super) description: DescriptionWriter,
+}
+
+/// The `gearbox_description` writer. A late joiner must get the text as it is now, and only
+/// that: rustdds keeps a reliable transient-local writer's superseded samples until its cache
+/// cleaning (every 6 s, and never while no reader is matched), whatever the KeepLast depth, so
+/// a late subscriber would get every earlier text first. Each new text therefore goes out on
+/// a new writer, the old one deleted first.
+pub(super) struct DescriptionWriter {
+    topic: rustdds::Topic,
+    qos: ros2_client::QosProfile,
+    writer: Option<Publisher<StringMsg>>,
+    /// Whether `writer` has published: then the next text needs a new writer.
+    used: bool,
+}
+
+impl DescriptionWriter {
+    /// Publishes `text`, on a fresh writer if this one has published before.
+    pub(super) async fn publish(&mut self, node: &mut Node, text: String) -> Result<(), String> {
+        if std::mem::replace(&mut self.used, true) {
+            drop(self.writer.take());
+            let writer = node
+                .create_publisher(&self.topic, Some(self.qos.clone()))
+                .map_err(|e| format!("gearbox_description writer: {e:?}"))?;
+            self.writer = Some(writer);
+        }
+        let Some(writer) = &self.writer else {
+            return Err("gearbox_description writer: none".into());
+        };
+        writer
+            .async_publish(StringMsg { data: text })
+            .await
+            .map_err(|e| format!("gearbox_description: {e:?}"))
+    }
 }
 
 impl MainPublishers {
@@ -238,13 +271,18 @@ impl MainPublishers {
             "String",
             &description_qos,
         )?;
-        let description: Publisher<StringMsg> = node
+        let writer: Publisher<StringMsg> = node
             .create_publisher(&description_topic, Some(description_qos.clone()))
             .map_err(ros_err)?;
         Ok(Self {
             events,
             diagnostics,
-            description,
+            description: DescriptionWriter {
+                topic: description_topic,
+                qos: description_qos,
+                writer: Some(writer),
+                used: false,
+            },
         })
     }
 }
