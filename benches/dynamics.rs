@@ -5,7 +5,7 @@
 //! with every kind of fault at once (`rk4_step_faulted`: per-tooth tables of ISO 1328 grade 6,
 //! a 1 mm root crack on pinion tooth 7, the 1 mm outer-race spall on bearing 1), and the three
 //! step costs interleaved on the same machine in the same run (issue 10: faulted ≤ 1.15 ×
-//! healthy).
+//! healthy), with the default run at wear level N_s = 2e8 beside them.
 //!
 //! `cargo bench --no-default-features --bench dynamics`
 
@@ -25,8 +25,13 @@ fn simulation() -> Simulation {
 
 /// The default run, with a 1 mm × 0.1 mm outer-race spall at bearing 1's load-zone centre.
 fn simulation_with(defect: bool) -> Simulation {
+    simulation_at(defect, 0.0)
+}
+
+/// The default run at wear level N_s = `wear_cycles`, with the bearing-1 spall if `defect`.
+fn simulation_at(defect: bool, wear_cycles: f64) -> Simulation {
     let p = load(None, &[]).expect("defaults validate");
-    let tables = MeshModel::new(&p.mesh_params()).tables_for_wear(0.0);
+    let tables = MeshModel::new(&p.mesh_params()).tables_for_wear(wear_cycles);
     let mut sim = Simulation::new(&p.gearbox_params(), tables);
     if defect {
         let d = BearingDefect {
@@ -145,8 +150,9 @@ fn interleaved_step_cost() {
         simulation_with(false),
         simulation_with(true),
         faulted_simulation(),
+        simulation_at(false, 2e8),
     ];
-    let mut rounds = [Vec::new(), Vec::new(), Vec::new()];
+    let mut rounds = [Vec::new(), Vec::new(), Vec::new(), Vec::new()];
     for _ in 0..40 {
         for (k, sim) in sims.iter_mut().enumerate() {
             let t0 = Instant::now();
@@ -158,10 +164,10 @@ fn interleaved_step_cost() {
         v.sort_by(f64::total_cmp);
         (v[v.len() / 2], v[0])
     };
-    let [h, d, f] = rounds.map(|mut v| stats(&mut v));
+    let [h, d, f, w] = rounds.map(|mut v| stats(&mut v));
     let pct = |x: f64, y: f64| 100.0 * (x / y - 1.0);
     println!(
-        "interleaved RK4 step, 40 x 2000 steps, median / fastest: healthy {:.0} / {:.0} ns; outer defect on bearing 1 {:.0} / {:.0} ns ({:+.1} % / {:+.1} %); grade 6 + pinion crack + bearing-1 spall {:.0} / {:.0} ns ({:+.1} % / {:+.1} %; target <= +15 %)",
+        "interleaved RK4 step, 40 x 2000 steps, median / fastest: healthy {:.0} / {:.0} ns; outer defect on bearing 1 {:.0} / {:.0} ns ({:+.1} % / {:+.1} %); grade 6 + pinion crack + bearing-1 spall {:.0} / {:.0} ns ({:+.1} % / {:+.1} %; target <= +15 %); worn N_s = 2e8 {:.0} / {:.0} ns ({:+.1} % / {:+.1} %)",
         h.0,
         h.1,
         d.0,
@@ -172,6 +178,10 @@ fn interleaved_step_cost() {
         f.1,
         pct(f.0, h.0),
         pct(f.1, h.1),
+        w.0,
+        w.1,
+        pct(w.0, h.0),
+        pct(w.1, h.1),
     );
 }
 
