@@ -11,12 +11,18 @@ pub struct ParamLayers {
     sources: BTreeMap<String, String>,
 }
 
+/// The first line of a serde-saphyr error without its `error: ` prefix: the message the
+/// parsers of this crate (params files, fleet files, dataset matrices) give.
+pub(crate) fn yaml_message(err: &serde_saphyr::Error) -> String {
+    let full = err.to_string();
+    let first = full.lines().next().unwrap_or("").trim();
+    first.strip_prefix("error: ").unwrap_or(first).to_string()
+}
+
 /// One-line message of a serde-saphyr error, with the key of the offending line when the
 /// error has a line number.
 fn yaml_error(source_name: &str, text: &str, err: &serde_saphyr::Error) -> ConfigError {
-    let full = err.to_string();
-    let first = full.lines().next().unwrap_or("").trim();
-    let first = first.strip_prefix("error: ").unwrap_or(first).to_string();
+    let first = yaml_message(err);
     let key = first
         .strip_prefix("line ")
         .and_then(|rest| rest.split_whitespace().next())
@@ -113,20 +119,13 @@ impl ParamLayers {
             })?;
         let name = name.trim();
         let source = format!("--set {name}");
-        let value: Value = serde_saphyr::from_str(text.trim()).map_err(|e| {
-            let m = e.to_string();
-            ConfigError::OutOfRange {
+        let value: Value =
+            serde_saphyr::from_str(text.trim()).map_err(|e| ConfigError::OutOfRange {
                 source_name: source.clone(),
                 key: name.to_string(),
                 value: text.to_string(),
-                reason: m
-                    .lines()
-                    .next()
-                    .unwrap_or("")
-                    .trim_start_matches("error: ")
-                    .to_string(),
-            }
-        })?;
+                reason: yaml_message(&e),
+            })?;
         self.set_value(&source, name, value)
     }
 

@@ -377,6 +377,7 @@ const UM: f64 = 1e-6;
 mod layers;
 mod validate;
 
+pub(crate) use layers::yaml_message;
 pub use layers::{load, ParamLayers};
 
 fn value_text(v: &Value) -> String {

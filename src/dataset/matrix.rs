@@ -172,8 +172,8 @@ impl Matrix {
     /// Parses and checks a matrix text (`source_name` names it in errors).
     pub fn parse(source_name: &str, text: &str) -> Result<Self, DatasetError> {
         let raw: RawMatrix = serde_saphyr::from_str(text).map_err(|e| {
-            let m = e.to_string();
-            let first = m.lines().next().unwrap_or("").trim();
+            let first = crate::config::yaml_message(&e);
+            let first = first.as_str();
             // serde's "unknown field `x`" and "missing field `x`" name the key.
             let key = first
                 .split('`')
@@ -181,11 +181,7 @@ impl Matrix {
                 .filter(|_| first.contains("field"))
                 .unwrap_or("")
                 .to_string();
-            bad(
-                source_name,
-                key,
-                first.strip_prefix("error: ").unwrap_or(first),
-            )
+            bad(source_name, key, first)
         })?;
         if raw.seed > SEED_MASK {
             return Err(bad(source_name, "seed", "must be below 2^63"));

@@ -81,13 +81,7 @@ pub fn parse_fleet(
 ) -> Result<Vec<FleetInstance>, FleetError> {
     let raw: RawFleet = serde_saphyr::from_str(text).map_err(|e| FleetError::File {
         file: file.to_string(),
-        reason: e
-            .to_string()
-            .lines()
-            .next()
-            .unwrap_or("")
-            .trim_start_matches("error: ")
-            .to_string(),
+        reason: crate::config::yaml_message(&e),
     })?;
     let bad = |index: usize, key: &str, reason: String| FleetError::Instance {
         file: file.to_string(),
@@ -137,21 +131,21 @@ pub fn parse_fleet(
                 .set_value(&source, &key, value)
                 .map_err(|e| bad(index, &format!("set.{key}"), e.to_string()))?;
         }
-        let first = layers
-            .validate()
-            .map_err(|e| bad(index, "set", e.to_string()))?;
-        // Its bags under record_dir/<namespace>.
-        let dir = Path::new(&first.node.record_dir).join(ns.trim_start_matches('/'));
-        layers
-            .set_value(
-                "fleet (record_dir/<namespace>)",
-                "record_dir",
-                Value::String(dir.display().to_string()),
-            )
-            .map_err(|e| bad(index, "record_dir", e.to_string()))?;
+        // Its bags under record_dir/<namespace> (a record_dir that is not a string is left to
+        // the validation to name).
+        if let Some(Value::String(record_dir)) = layers.get("record_dir") {
+            let dir = Path::new(record_dir).join(ns.trim_start_matches('/'));
+            layers
+                .set_value(
+                    "fleet (record_dir/<namespace>)",
+                    "record_dir",
+                    Value::String(dir.display().to_string()),
+                )
+                .map_err(|e| bad(index, "record_dir", e.to_string()))?;
+        }
         let params = layers
             .validate()
-            .map_err(|e| bad(index, "record_dir", e.to_string()))?;
+            .map_err(|e| bad(index, "set", e.to_string()))?;
         if let Some(o) = out.first() {
             let (a, b) = (o.params.node.realtime_factor, params.node.realtime_factor);
             if a != b {
