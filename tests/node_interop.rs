@@ -940,20 +940,7 @@ fn signals_finalise_the_recording_and_a_bad_record_dir_never_stops_the_node() {
         let (code, log) = node.wait(Duration::from_secs(15));
         assert_eq!(code, 0, "{log}");
         assert!(log.contains(&format!("stopped (SIG{sig})")), "{log}");
-        let bags: Vec<PathBuf> = std::fs::read_dir(&rec)
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .collect();
-        assert_eq!(bags.len(), 1, "{bags:?}");
-        let meta =
-            std::fs::read_to_string(bags[0].join("metadata.yaml")).expect("metadata.yaml written");
-        let mut n = 0u64;
-        for m in gearbox_sim::bag::BagReader::open(&bags[0]).unwrap() {
-            m.unwrap();
-            n += 1;
-        }
-        assert!(n >= 8 * 200, "{n} messages in ~3 s");
-        assert!(meta.contains(&format!("message_count: {n}")), "{meta}");
+        finalised_bag(&rec, &format!("SIG{sig}"));
     }
     // A record_dir that cannot be created: the recording fails and says so; the node runs on.
     let report = common::tmp("node-badrec-report.json");
@@ -2078,23 +2065,30 @@ fn sigterm_finalises_every_recording_of_a_fleet() {
         .zip(["gb1", "gb2"])
     {
         assert_eq!(inst["stop"], "SIGTERM", "{inst}");
-        let bags: Vec<PathBuf> = std::fs::read_dir(dir.join("bags").join(ns))
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .collect();
-        assert_eq!(bags.len(), 1, "{ns}: {bags:?}");
-        assert_eq!(inst["bags"][0].as_str(), bags[0].to_str(), "{inst}");
-        let meta =
-            std::fs::read_to_string(bags[0].join("metadata.yaml")).expect("metadata.yaml written");
-        let mut n = 0u64;
-        for m in gearbox_sim::bag::BagReader::open(&bags[0]).unwrap() {
-            m.unwrap();
-            n += 1;
-        }
-        assert!(n >= 8 * 200, "{ns}: {n} messages in ~3 s");
-        assert!(
-            meta.contains(&format!("message_count: {n}")),
-            "{ns}: {meta}"
-        );
+        let bag = finalised_bag(&dir.join("bags").join(ns), ns);
+        assert_eq!(inst["bags"][0].as_str(), bag.to_str(), "{inst}");
     }
+}
+
+/// The one bag a ~3 s recording under `dir` left, finalised: its metadata.yaml counts every
+/// message the bag holds, at least 8 topics × 200 (`what` names the case in failures).
+fn finalised_bag(dir: &Path, what: &str) -> PathBuf {
+    let bags: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(bags.len(), 1, "{what}: {bags:?}");
+    let meta =
+        std::fs::read_to_string(bags[0].join("metadata.yaml")).expect("metadata.yaml written");
+    let mut n = 0u64;
+    for m in gearbox_sim::bag::BagReader::open(&bags[0]).unwrap() {
+        m.unwrap();
+        n += 1;
+    }
+    assert!(n >= 8 * 200, "{what}: {n} messages in ~3 s");
+    assert!(
+        meta.contains(&format!("message_count: {n}")),
+        "{what}: {meta}"
+    );
+    bags[0].clone()
 }
