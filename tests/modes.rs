@@ -181,14 +181,28 @@ fn the_step_is_capped_at_low_speed() {
     assert_eq!(steps_per_mesh_period(64, 6.72e-6, 1.0 / 800.0), 187);
     assert_eq!(steps_per_mesh_period(64, 1.0e-6, 64e-6), 64);
     let p = load(None, &["speed_rpm=2000".into()]).unwrap();
-    let mut sim = Simulation::new(
-        &p.gearbox_params(),
-        MeshModel::new(&p.mesh_params()).tables_for_wear(3e8),
-    );
+    let tables = MeshModel::new(&p.mesh_params()).tables_for_wear(3e8);
+    // The static solution of the same tables: x_n = b_h + δ, δ the loaded approach past first
+    // contact (the loaded TE less the unloaded one), at most.
+    let static_x = p.gearbox_params().dynamics.backlash_half_width
+        + tables
+            .loaded_te
+            .iter()
+            .zip(&tables.wear_te_raw)
+            .map(|(l, e)| l - e)
+            .fold(0.0, f64::max);
+    let mut sim = Simulation::new(&p.gearbox_params(), tables);
     assert!(sim.step_size() <= 6.72e-6, "step {}", sim.step_size());
     let (_, m) = linear(&["speed_rpm=2000", "steps_per_mesh_period=64"], false);
     let omega_h = 2.0 * std::f64::consts::PI * m.highest_frequency() * sim.step_size();
     assert!(omega_h < 1.1, "ω_max h = {omega_h}");
     sim.advance((0.02 / sim.step_size()) as usize).unwrap();
-    assert!(sim.mesh_displacement().abs() < 1e-4);
+    // Bounded: within twice the static x_n (a suddenly applied load on an undamped oscillator
+    // overshoots to twice its static deflection; a diverging step leaves any bound).
+    let x = sim.mesh_displacement();
+    assert!(
+        x.is_finite() && x.abs() < 2.0 * static_x,
+        "x_n = {x:e} m, static up to {static_x:e} m"
+    );
+    println!("x_n = {x:e} m, static up to {static_x:e} m");
 }

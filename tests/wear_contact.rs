@@ -6,7 +6,9 @@
 
 use gearbox_sim::config::load;
 use gearbox_sim::dynamics::{Simulation, Switches};
-use gearbox_sim::gear::mesh::{loaded_approach, MeshModel, MeshSample, WearState, MAX_PAIRS};
+use gearbox_sim::gear::mesh::{
+    loaded_approach, slice_force, MeshModel, MeshSample, WearState, MAX_PAIRS,
+};
 use gearbox_sim::gear::summary::peak_to_peak;
 
 fn model() -> MeshModel {
@@ -129,6 +131,12 @@ fn worn_pairs_lose_load_and_the_table_wraps_with_the_pairs_renumbered() {
     for approach in [5e-6, 20e-6, 60e-6] {
         let (fa, fb) = (a.drive_force(approach).0, b.drive_force(approach).0);
         assert!((fa / fb - 1.0).abs() < 1e-5, "{fa} vs {fb} at {approach:e}");
+        // The slices' laws wrap the same way.
+        let (fa, fb) = (t.drive_force(&a, approach).0, t.drive_force(&b, approach).0);
+        assert!(
+            (fa / fb - 1.0).abs() < 1e-5,
+            "slices: {fa} vs {fb} at {approach:e}"
+        );
     }
     // The least-worn pair has no relative gap, and at the nominal load some pair is out of
     // contact at some phase (its wear gap exceeds the approach): the load sharing is not k_i/k_m.
@@ -195,4 +203,214 @@ fn wear_history_torque_decouples_the_wear_from_the_operating_load() {
         t.loaded_te.iter().copied().fold(0.0_f64, f64::max)
     };
     assert!(te(&part_worn_rated) < te(&rated));
+}
+
+// ---- Per-slice worn contact (issue 14 part 1) ----
+//
+// Each slice of each engaged pair is a spring with its own wear gap (the least summed wear of
+// both flanks over its stretch of the contact line); the pair's force is Σ_j k_ij max(d − s_ij, 0)
+// past its first contact. References: the same closed forms of springs in parallel with initial
+// gaps, now per slice (Chen & Shao 2013's loaded TE with a lead deviation along the face).
+
+/// The pair model's force Σ_i k_i max(a − r_i, 0), as the tables gave it before the slices.
+fn pair_model_force(s: &MeshSample, a: f64) -> (f64, f64) {
+    let (mut f, mut k) = (0.0, 0.0);
+    for i in 0..MAX_PAIRS {
+        let d = a - s.gap[i];
+        if d > 0.0 {
+            f += s.k_pair[i] * d;
+            k += s.k_pair[i];
+        }
+    }
+    (f, k)
+}
+
+#[test]
+fn without_wear_the_slices_are_the_pair_model_bit_for_bit() {
+    let m = model();
+    let t = m.tables(&m.healthy());
+    let c = m.curves(&m.healthy(), t.len());
+    assert!(c.spread.iter().all(|&s| s == 0.0));
+    let f_n = m.normal_load();
+    for row in 0..t.len() {
+        // The loaded TE and shares of the pairs as one spring each, exactly.
+        let k = &c.k_pair[row * m.pairs..(row + 1) * m.pairs];
+        let expect = loaded_approach(k, &c.gap[row * m.pairs..(row + 1) * m.pairs], f_n);
+        assert_eq!(c.loaded_te[row], expect, "row {row}");
+        for (&share, &k_i) in c.loaded_share[row * m.pairs..].iter().zip(k) {
+            assert_eq!(share, k_i * expect.max(0.0) / f_n);
+        }
+    }
+    assert_eq!(
+        t.law_bytes(),
+        t.len() * MAX_PAIRS * 8,
+        "no slice law is kept"
+    );
+    for q in 0..997 {
+        let s = t.sample(q as f64 / 997.0);
+        for a in [-1e-6, 0.0, 1e-9, 3e-6, 7.5e-6, 40e-6] {
+            assert_eq!(
+                t.drive_force(&s, a),
+                pair_model_force(&s, a),
+                "phase {q}/997, a {a:e}"
+            );
+        }
+    }
+}
+
+#[test]
+fn uniform_wear_leaves_every_pair_one_spring() {
+    // A uniform depth gives every slice the same gap: no spread, the force law of no wear.
+    let m = model();
+    let w = uniform(&m, 20e-6);
+    let c = m.curves(&w, 256);
+    assert!(
+        c.spread.iter().all(|&s| s.abs() < 1e-18),
+        "{:e}",
+        c.spread.iter().fold(0.0f64, |a, &b| a.max(b))
+    );
+    // (The worn teeth are thinner, so k_i differs from the healthy tables'; the law is the
+    // pairs' Σ k_i max(a − r_i, 0) of these tables.)
+    let t = m.tables(&w);
+    for q in 0..200 {
+        let s = t.sample(q as f64 / 200.0);
+        for d in [2e-6, 9e-6] {
+            let (fa, fb) = (t.drive_force(&s, d).0, pair_model_force(&s, d).0);
+            assert!((fa / fb - 1.0).abs() < 1e-12, "{fa} vs {fb}");
+        }
+    }
+}
+
+/// Wear growing linearly across the face: summed depth α z_j on slice j (pinion flank only),
+/// the same at every profile point. A lead-type gap ramp along each contact line.
+fn ramp(m: &MeshModel, alpha: f64) -> WearState {
+    let mut w = m.healthy();
+    let p = m.u.len();
+    for (j, &z) in m.slice_z.iter().enumerate() {
+        w.pinion[j * p..(j + 1) * p]
+            .iter_mut()
+            .for_each(|v| *v = alpha * z);
+    }
+    w.cycles = 1.0;
+    w
+}
+
+#[test]
+fn a_gap_ramp_along_the_contact_line_engages_it_slice_by_slice() {
+    let m = model();
+    let alpha = 0.2e-3; // 0.2 µm per mm of face: 5 µm across the 25 mm face
+    let w = ramp(&m, alpha);
+    let ks = m.slice_stiffness(&w);
+    let db = m.slice_width;
+    let cb = m.geo.base_helix_angle.cos();
+    // The pair in mid-engagement, where its whole slices are in contact.
+    let mut checked = 0;
+    for q in 0..64 {
+        let psi = 0.5 + q as f64 / 64.0;
+        let c = m.pair_contact(&ks, &w, psi);
+        let full: Vec<_> = c
+            .iter()
+            .filter(|s| (s.length - db / cb).abs() < 1e-15)
+            .collect();
+        if full.len() < 10 {
+            continue;
+        }
+        // Gap of slice j: α z_j exactly (a constant profile has its least value everywhere).
+        for s in &c {
+            assert!((s.gap - alpha * m.slice_z[s.slice]).abs() < 1e-18, "{s:?}");
+        }
+        let g0 = c.iter().map(|s| s.gap).fold(f64::INFINITY, f64::min);
+        let j0 = c.iter().map(|s| s.slice).min().unwrap();
+        // At approach d past first contact the slices with α (z_j − z_j0) < d are engaged:
+        // n_e = ⌈d / (α Δb)⌉ of consecutive slices, the engaged length Σ of theirs, and the
+        // force Σ_j k_j (d − α Δb (j − j0)).
+        for d in [0.3, 1.7, 4.2, 11.5].map(|x| x * alpha * db) {
+            let (f, n) = slice_force(&c, g0 + d);
+            let n_e = ((d / (alpha * db)).ceil() as usize).min(c.len());
+            assert_eq!(n, n_e, "ψ {psi}, d {d:e}");
+            let engaged: Vec<_> = c.iter().filter(|s| s.slice < j0 + n_e).collect();
+            let length: f64 = engaged.iter().map(|s| s.length).sum();
+            let f_closed: f64 = engaged
+                .iter()
+                .map(|s| s.k * (d - alpha * db * (s.slice - j0) as f64))
+                .sum();
+            assert!((f / f_closed - 1.0).abs() < 1e-12, "{f} vs {f_closed}");
+            assert!(length > 0.0 && length <= c.iter().map(|s| s.length).sum::<f64>());
+        }
+        checked += 1;
+    }
+    assert!(checked > 10, "{checked} engagements with a full line");
+
+    // The tables evaluate the same slices: at their rows, the per-slice sum to rounding.
+    let t = m.tables(&w);
+    let n = t.len();
+    for row in 0..n {
+        let phase = row as f64 / n as f64;
+        let s = t.sample(phase);
+        let contacts: Vec<_> = (0..m.pairs)
+            .map(|i| m.pair_contact(&ks, &w, phase + i as f64))
+            .collect();
+        let e = contacts
+            .iter()
+            .flatten()
+            .map(|c| c.gap)
+            .fold(f64::INFINITY, f64::min);
+        for a in [0.5e-6, 2e-6, 4e-6, 8e-6] {
+            let exact: f64 = contacts.iter().map(|c| slice_force(c, e + a).0).sum();
+            let table = t.drive_force(&s, a).0;
+            assert!(
+                (table - exact).abs() <= 1e-12 * exact.max(1.0),
+                "row {row}, a {a:e}: {table} vs {exact}"
+            );
+        }
+    }
+}
+
+#[test]
+fn worn_tables_follow_the_slices_and_the_loaded_te_balances_the_load() {
+    // The study's wear (N_s = 2e8 at the defaults): the loaded TE solves Σ_ij k_ij
+    // max(δ − r_i − s_ij, 0) = F_n over every slice in contact, the static shares sum to 1,
+    // and the tables' force law stays within the interpolation bound of the per-slice sum.
+    let m = model();
+    let w = m.wear_after(2e8);
+    let ks = m.slice_stiffness(&w);
+    let c = m.curves(&w, 512);
+    let t = m.tables(&w);
+    let f_n = m.normal_load();
+    let pairs = m.pairs;
+    let (mut spread_max, mut worst): (f64, f64) = (0.0, 0.0);
+    for row in 0..512 {
+        let phase = row as f64 / 512.0;
+        let contacts: Vec<_> = (0..pairs)
+            .map(|i| m.pair_contact(&ks, &w, phase + i as f64))
+            .collect();
+        let total: f64 = contacts
+            .iter()
+            .map(|cs| slice_force(cs, c.loaded_te[row]).0)
+            .sum();
+        assert!(
+            (total / f_n - 1.0).abs() < 1e-9,
+            "row {row}: {total} vs {f_n}"
+        );
+        let shares: f64 = c.loaded_share[row * pairs..(row + 1) * pairs].iter().sum();
+        assert!((shares - 1.0).abs() < 1e-9, "row {row}: Σ shares {shares}");
+        let s = t.sample(phase);
+        for a in [1e-6, 3e-6, 6e-6, 12e-6] {
+            let exact: f64 = contacts
+                .iter()
+                .map(|cs| slice_force(cs, c.e_wear[row] + a).0)
+                .sum();
+            let err = (t.drive_force(&s, a).0 - exact).abs();
+            assert!(err <= 1e-12 * exact.max(1.0), "row {row}, a {a:e}");
+            worst = worst.max(err / exact.max(1.0));
+        }
+        spread_max = spread_max.max(s.spread.iter().copied().fold(0.0, f64::max));
+    }
+    println!(
+        "N_s = 2e8: slice gaps spread up to {:.3} µm in a pair; tables' force within {:e} of the per-slice sum at the rows; {} kB of slice laws",
+        spread_max * 1e6,
+        worst,
+        t.law_bytes() / 1024
+    );
+    assert!(spread_max > 0.0, "the worn slices of a pair differ");
 }

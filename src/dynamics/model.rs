@@ -580,7 +580,7 @@ impl GearboxModel {
         phase_rate: f64,
     ) -> MeshState {
         let ex = self.mesh_excitation(tables, phase, phase_rate);
-        self.mesh_state_at(&ex, k_mean, self.mesh_damping(k_mean), y)
+        self.mesh_state_at(tables, &ex, k_mean, self.mesh_damping(k_mean), y)
     }
 
     /// The time-dependent part of the mesh at mesh phase `phase` (mesh periods) and
@@ -637,6 +637,7 @@ impl GearboxModel {
     #[inline(always)]
     pub fn mesh_state_at(
         &self,
+        tables: &MeshTables,
         ex: &MeshExcitation,
         k_mean: f64,
         c_mesh: f64,
@@ -666,7 +667,7 @@ impl GearboxModel {
         let b = if sw.backlash { self.backlash } else { 0.0 };
         let (f_e, k_e) = if x_n > b {
             if sw.wear_te {
-                let (f, k) = s.drive_force(x_n - b);
+                let (f, k) = tables.drive_force(s, x_n - b);
                 (scale * f, scale * k)
             } else {
                 (k_m * (x_n - b), k_m)
@@ -816,7 +817,7 @@ impl ModelAt<'_> {
             2
         };
         // --- mesh ---
-        let ms = m.mesh_state_at(&kin.stages[stage], kin.k_mean, kin.c_mesh, y);
+        let ms = m.mesh_state_at(self.tables, &kin.stages[stage], kin.k_mean, kin.c_mesh, y);
         let f = ms.force;
         let grad = m.mesh_gradient();
         for (g, gr) in grad.iter().enumerate() {

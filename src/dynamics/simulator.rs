@@ -688,6 +688,7 @@ impl Simulation {
     pub fn mesh_state(&self) -> MeshState {
         match &self.excitation_now {
             Some(ex) => self.model.mesh_state_at(
+                &self.tables,
                 ex,
                 self.k_mean,
                 self.model.mesh_damping(self.k_mean),

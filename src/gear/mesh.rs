@@ -43,17 +43,28 @@
 //! leaves (284–851 µm p-p at N_s = 1e8…3e8, 17–50× the static deflection). So:
 //! - the *unloaded* wear TE is e_wear(φ) = min_i e_Lb,i: the least-worn pair sets the
 //!   separation at first contact (a uniform wear depth only shifts the gear angle);
-//! - each pair keeps its relative gap r_i = e_Lb,i − e_wear ≥ 0, and the mesh force is
-//!   Σ_i k_i f(x_n − r_i) (see the dynamics), so the worn pairs lose load share according to
-//!   the instantaneous approach; [`loaded_approach`] solves the static case
-//!   Σ_i k_i max(δ − r_i, 0) = F;
+//! - each pair keeps its relative gap r_i = e_Lb,i − e_wear ≥ 0, and the worn pairs lose load
+//!   share according to the instantaneous approach; [`loaded_approach`] solves the static case;
 //! - the loaded static TE under the nominal load, e_wear + δ(φ), is reported beside it.
 //!
+//! **Per-slice contact.** Along a pair's contact line the wear differs (nothing at the pitch
+//! line, most near root and tip; 0 … 673 µm within one pair's line at N_s = 2e8): a worn pair
+//! does not engage its whole line at its least-worn point. Each slice in contact is a spring
+//! k_ij with its own gap s_ij = g_ij − e_Lb,i past the pair's first contact (g_ij the least
+//! summed wear over the slice's stretch of the line, [`MeshModel::pair_contact`]), so the
+//! drive-flank force at approach a is Σ_i Σ_j k_ij max(a − r_i − s_ij, 0): the engaged length,
+//! the stiffness and the loaded TE grow with the load and depend on how deep the wear is. The
+//! static solution ([`MeshCurves::loaded_te`], [`MeshCurves::loaded_share`]) takes every slice;
+//! the dynamics evaluates the same sum from the tables ([`MeshTables::drive_force`]: per table
+//! interval and pair, the slices sorted by gap, weights and gaps linear across the interval;
+//! a scan that stops at the first slice not reached). A pair whose slices share one gap (no
+//! wear, uniform wear) is one spring k_i max(a − r_i, 0), bit for bit as before.
+//!
 //! e_wear is fitted with a fifth-order Fourier series as the study does; the tables carry the
-//! fit, k_i and r_i per pair (linearly interpolated). The friction columns weight the pairs by
-//! their static loaded share k_i max(δ − r_i, 0) / F_n (= LSF_i = k_i / k_m when healthy). The
-//! LSF of SPEC §3 (k_i / k_m) is kept for the wear evolution and the reports, so the TVMS
-//! figures of Table 2 are unchanged.
+//! fit, k_i, r_i and the spread max_j s_ij per pair (linearly interpolated) and the slices'
+//! laws. The friction columns weight the pairs by their static loaded share (= LSF_i =
+//! k_i / k_m when healthy). The LSF of SPEC §3 (k_i / k_m) is kept for the wear evolution and
+//! the reports, so the TVMS figures of Table 2 are unchanged.
 
 use std::f64::consts::PI;
 
@@ -161,9 +172,19 @@ pub struct MeshCurves {
     /// Relative wear gap r_i = e_Lb,i − e_wear ≥ 0 per pair, m, `[n * pairs + i]` (0 out of
     /// contact).
     pub gap: Vec<f64>,
+    /// Spread s_i = max_j s_ij of each pair's slice gaps, m, `[n * pairs + i]`: the approach
+    /// past the pair's first contact at which its whole contact line is engaged.
+    pub spread: Vec<f64>,
+    /// Each pair's slices in contact, `[n * pairs + i]`: (slice j, weight k_ij / k_i, gap
+    /// s_ij past the pair's first contact, m).
+    pub slices: Vec<Vec<(usize, f64, f64)>>,
     /// Loaded static TE under the nominal normal load F_n, e_wear + δ with
-    /// Σ_i k_i max(δ − r_i, 0) = F_n, m (F_n / k_m when healthy).
+    /// Σ_ij k_ij max(δ − r_i − s_ij, 0) = F_n over every slice in contact, m (F_n / k_m when
+    /// healthy).
     pub loaded_te: Vec<f64>,
+    /// Static loaded share of each pair under F_n, Σ_j k_ij max(δ − r_i − s_ij, 0) / F_n,
+    /// `[n * pairs + i]` (= LSF_i = k_i / k_m when healthy; Σ_i = 1).
+    pub loaded_share: Vec<f64>,
 }
 
 /// Friction of one side (approach or recess) of one tooth pair at one phase.
@@ -184,12 +205,15 @@ struct FrictionPart {
 }
 
 /// Columns of a mesh-table row (see [`MeshSample`] for their meaning and units): k_m, e_wear,
-/// five friction columns, then k_i and r_i of [`MAX_PAIRS`] pairs.
-const COLS: usize = 7 + 2 * MAX_PAIRS;
+/// five friction columns, then k_i, r_i and s_i of [`MAX_PAIRS`] pairs (the slices' laws are
+/// a table of their own, read only where a pair's slices differ).
+const COLS: usize = 7 + 3 * MAX_PAIRS;
 /// First column of the pair stiffnesses k_i.
 const COL_K_PAIR: usize = 7;
 /// First column of the relative gaps r_i.
 const COL_GAP: usize = 7 + MAX_PAIRS;
+/// First column of the spreads s_i.
+const COL_SPREAD: usize = 7 + 2 * MAX_PAIRS;
 
 /// What the dynamics reads at one mesh phase.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -217,12 +241,20 @@ pub struct MeshSample {
     pub k_pair: [f64; MAX_PAIRS],
     /// Relative wear gap of each pair r_i = e_Lb,i − e_wear ≥ 0, m.
     pub gap: [f64; MAX_PAIRS],
+    /// Spread of each pair's slice gaps s_i = max_j s_ij, m: the approach past the pair's
+    /// first contact at which its whole contact line is engaged (0: it engages at once).
+    pub spread: [f64; MAX_PAIRS],
+    /// The table interval the sample lies in and the fraction across it, for the slices'
+    /// laws ([`MeshTables::drive_force`]).
+    pub interval: u32,
+    pub frac: f64,
 }
 
 impl MeshSample {
-    /// Elastic drive-flank force of the pairs in parallel at approach `a` (m) past the unloaded
-    /// first contact (a = x_n − b_h in the dynamics): Σ_i k_i max(a − r_i, 0), N, with the
-    /// engaged stiffness Σ_i k_i \[a > r_i\], N/m. With no wear it is (k_m a, k_m) for a > 0.
+    /// Elastic drive-flank force of the pairs as single springs at approach `a` (m) past the
+    /// unloaded first contact: Σ_i k_i max(a − r_i, 0), N, with the engaged stiffness
+    /// Σ_i k_i \[a > r_i\], N/m — the law of pairs whose slices share one gap; the dynamics
+    /// uses [`MeshTables::drive_force`], which adds the slices' own gaps.
     #[inline(always)]
     pub fn drive_force(&self, a: f64) -> (f64, f64) {
         let (mut f, mut k) = (0.0, 0.0);
@@ -237,6 +269,63 @@ impl MeshSample {
     }
 }
 
+/// One slice of a pair across one table interval: its gap past the pair's first contact
+/// s = s_a + f·ds (m) and its weight w = w_a + f·dw (k_ij / k_i) at fraction f, linear between
+/// the interval's rows, and the least of its gap at both rows, `lo` (the order of a pair's
+/// entries: a scan stops at the first entry with lo ≥ d).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct LawEntry {
+    lo: f64,
+    s_a: f64,
+    ds: f64,
+    w_a: f64,
+    dw: f64,
+}
+
+/// One slice's share of a tooth pair's contact at one engagement: its stiffness k_ij (N/m,
+/// the part of the slice in contact) and its wear gap g_ij (m), the least summed wear of both
+/// flanks over its stretch of the contact line.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SliceContact {
+    /// Slice index j.
+    pub slice: usize,
+    /// k_ij, N/m.
+    pub k: f64,
+    /// g_ij, m (absolute: the pair's gap e_Lb,i is the least of them).
+    pub gap: f64,
+    /// Length of the slice's contact line in contact, m.
+    pub length: f64,
+}
+
+/// The force Σ_j k_j max(d − g_j, 0) (N) of slices in parallel at approach `d` (m) measured
+/// from the same origin as their gaps, and the number of slices engaged: the law
+/// [`MeshTables::drive_force`] evaluates at the table rows.
+pub fn slice_force(slices: &[SliceContact], d: f64) -> (f64, usize) {
+    slices.iter().fold((0.0, 0), |(f, n), c| {
+        if d > c.gap {
+            (f + c.k * (d - c.gap), n + 1)
+        } else {
+            (f, n)
+        }
+    })
+}
+
+/// A pair's spread s_i and its slices (j, k_ij / k_i, s_ij past its first contact); spread 0
+/// when its slices share one gap.
+fn engagement_law(slices: &[SliceContact]) -> (f64, Vec<(usize, f64, f64)>) {
+    let k: f64 = slices.iter().map(|c| c.k).sum();
+    let g0 = slices.iter().map(|c| c.gap).fold(f64::INFINITY, f64::min);
+    let s = slices.iter().map(|c| c.gap - g0).fold(0.0, f64::max);
+    if k.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        return (0.0, Vec::new());
+    }
+    let law = slices
+        .iter()
+        .map(|c| (c.slice, c.k / k, c.gap - g0))
+        .collect();
+    (s, law)
+}
+
 /// Static approach δ (m) of tooth pairs in parallel, stiffnesses `k` (N/m) and initial gaps
 /// `g` (m), under the normal force `force` (N): the root of Σ_i k_i max(δ − g_i, 0) = F
 /// (loaded transmission error with profile deviations, e.g. Chen & Shao 2013). The left side
@@ -244,15 +333,12 @@ impl MeshSample {
 /// the next gap lies beyond the solution. Pairs with k_i ≤ 0 do not count; `force` ≤ 0 gives
 /// the smallest gap (first contact); no pair at all gives +∞.
 pub fn loaded_approach(k: &[f64], g: &[f64], force: f64) -> f64 {
-    let mut pairs: [(f64, f64); MAX_PAIRS * 4] = [(0.0, 0.0); MAX_PAIRS * 4];
-    let mut n = 0;
-    for (&ki, &gi) in k.iter().zip(g) {
-        if ki > 0.0 && n < pairs.len() {
-            pairs[n] = (gi, ki);
-            n += 1;
-        }
-    }
-    let pairs = &mut pairs[..n];
+    let mut pairs: Vec<(f64, f64)> = k
+        .iter()
+        .zip(g)
+        .filter(|(&ki, _)| ki > 0.0)
+        .map(|(&ki, &gi)| (gi, ki))
+        .collect();
     pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
     let Some(&(g0, _)) = pairs.first() else {
         return f64::INFINITY;
@@ -279,6 +365,11 @@ pub fn loaded_approach(k: &[f64], g: &[f64], force: f64) -> f64 {
 pub struct MeshTables {
     /// N + 1 rows (the last repeats the first) of COLS values.
     rows: Vec<f64>,
+    /// The slices' laws of the pairs whose slices differ, interval by interval.
+    laws: Vec<LawEntry>,
+    /// `[interval * MAX_PAIRS + i]`: the range of pair i's entries in `laws` across table
+    /// interval [row, row + 1]; empty where the pair's slices share one gap at both rows.
+    law_range: Vec<[u32; 2]>,
     n: usize,
     pairs: usize,
     lsf: Vec<f64>,
@@ -523,6 +614,32 @@ impl MeshModel {
             .reduce(f64::min)
     }
 
+    /// The slices of the tooth pair at engagement ψ (mesh periods) in contact, with their
+    /// stiffness and wear gap (see [`SliceContact`]); empty out of contact. Σ_j k_ij is
+    /// [`Self::pair_stiffness`] and min_j g_ij [`Self::pair_wear_gap`].
+    pub fn pair_contact(
+        &self,
+        ks: &SliceStiffness,
+        wear: &WearState,
+        psi: f64,
+    ) -> Vec<SliceContact> {
+        let p = self.disc.profile_points;
+        let du = self.du();
+        let cb = self.geo.base_helix_angle.cos();
+        (0..self.disc.slices)
+            .filter_map(|j| {
+                let (u, frac) = self.slice_u(j, psi)?;
+                let (a, b) = self.slice_window(j, psi)?;
+                Some(SliceContact {
+                    slice: j,
+                    k: frac * interp(du, &ks.k[j * p..(j + 1) * p], u),
+                    gap: self.total_wear_min(wear, j, a, b),
+                    length: frac * self.slice_width / cb,
+                })
+            })
+            .collect()
+    }
+
     /// The stretch [a, b] of the path of contact (m) that slice j's part of the contact line
     /// covers at engagement ψ, clipped to [0, L]; `None` out of contact.
     fn slice_window(&self, j: usize, psi: f64) -> Option<(f64, f64)> {
@@ -594,23 +711,54 @@ impl MeshModel {
         let f_n = self.normal_load();
         let mut e_wear = Vec::with_capacity(n);
         let mut gap = Vec::with_capacity(n * self.pairs);
+        let mut spread = Vec::with_capacity(n * self.pairs);
+        let mut slices = Vec::with_capacity(n * self.pairs);
         let mut loaded_te = Vec::with_capacity(n);
+        let mut loaded_share = Vec::with_capacity(n * self.pairs);
         let mut g = vec![0.0; self.pairs];
         for (row, &ph) in phase.iter().enumerate() {
-            for (i, gi) in g.iter_mut().enumerate() {
-                *gi = self
-                    .pair_wear_gap(wear, ph + i as f64)
-                    .unwrap_or(f64::INFINITY);
+            let contacts: Vec<Vec<SliceContact>> = (0..self.pairs)
+                .map(|i| self.pair_contact(&ks, wear, ph + i as f64))
+                .collect();
+            for (gi, c) in g.iter_mut().zip(&contacts) {
+                *gi = c.iter().map(|c| c.gap).fold(f64::INFINITY, f64::min);
             }
             let e = g.iter().copied().fold(f64::INFINITY, f64::min);
             let e = if e.is_finite() { e } else { 0.0 };
             e_wear.push(e);
-            for &gi in &g {
-                gap.push(if gi.is_finite() { gi - e } else { 0.0 });
+            // Every slice in contact is a spring with its own gap; a pair whose slices share
+            // one gap is one spring (k_i, r_i), as its slices' sum is (and bit for bit as the
+            // pair model was, without wear).
+            let (mut ks_row, mut gs_row) = (Vec::new(), Vec::new());
+            let row_start = row * self.pairs;
+            for (i, (&gi, c)) in g.iter().zip(&contacts).enumerate() {
+                let r = if gi.is_finite() { gi - e } else { 0.0 };
+                gap.push(r);
+                let (s, law) = engagement_law(c);
+                spread.push(s);
+                slices.push(law);
+                if s > 0.0 {
+                    ks_row.extend(c.iter().map(|c| c.k));
+                    gs_row.extend(c.iter().map(|c| c.gap - e));
+                } else {
+                    ks_row.push(k_pair[row_start + i]);
+                    gs_row.push(r);
+                }
             }
-            let k_row = &k_pair[row * self.pairs..(row + 1) * self.pairs];
-            let r_row = &gap[row * self.pairs..(row + 1) * self.pairs];
-            loaded_te.push(e + loaded_approach(k_row, r_row, f_n));
+            let delta = loaded_approach(&ks_row, &gs_row, f_n);
+            loaded_te.push(e + delta);
+            // A pair's slices whose gaps the approach has not closed carry nothing.
+            for (i, c) in contacts.iter().enumerate() {
+                let (s, r) = (spread[row_start + i], gap[row_start + i]);
+                let carried = if !delta.is_finite() || f_n <= 0.0 {
+                    0.0
+                } else if s > 0.0 {
+                    slice_force(c, e + delta).0 / f_n
+                } else {
+                    k_pair[row_start + i] * (delta - r).max(0.0) / f_n
+                };
+                loaded_share.push(carried);
+            }
         }
         MeshCurves {
             phase,
@@ -618,7 +766,10 @@ impl MeshModel {
             k_pair,
             e_wear,
             gap,
+            spread,
+            slices,
             loaded_te,
+            loaded_share,
         }
     }
 
@@ -637,15 +788,12 @@ impl MeshModel {
         for (row, &ph) in curves.phase.iter().enumerate() {
             let km = curves.k_m[row];
             let k_row = &curves.k_pair[row * self.pairs..(row + 1) * self.pairs];
-            let r_row = &curves.gap[row * self.pairs..(row + 1) * self.pairs];
-            let delta = loaded_approach(k_row, r_row, f_n);
-            for i in 0..self.pairs {
+            let shares = &curves.loaded_share[row * self.pairs..(row + 1) * self.pairs];
+            for (i, (&k_i, &share)) in k_row.iter().zip(shares).enumerate() {
                 let psi = ph + i as f64;
-                let k_i = k_row[i];
                 lsf.push(if km > 0.0 { k_i / km } else { 0.0 });
-                // The static loaded share: a pair whose gap the approach has not closed
-                // carries no load and no friction (= k_i / k_m without wear).
-                let share = k_i * (delta - r_row[i]).max(0.0) / f_n;
+                // The static loaded share: the slices whose gaps the approach has not closed
+                // carry no load and no friction (= k_i / k_m without wear).
                 let mut acc = [FrictionPart::default(); 2];
                 let mut counts = [0.0f64; 2];
                 let total: f64 = (0..self.disc.slices)
@@ -691,6 +839,8 @@ impl MeshModel {
         }
         let mut t = MeshTables {
             rows: vec![0.0; (n + 1) * COLS],
+            laws: Vec::new(),
+            law_range: vec![[0, 0]; n * MAX_PAIRS],
             n,
             pairs: self.pairs,
             lsf,
@@ -713,19 +863,73 @@ impl MeshModel {
                 .copy_from_slice(&curves.k_pair[row * pairs..(row + 1) * pairs]);
             r[COL_GAP..COL_GAP + pairs]
                 .copy_from_slice(&curves.gap[row * pairs..(row + 1) * pairs]);
+            r[COL_SPREAD..COL_SPREAD + pairs]
+                .copy_from_slice(&curves.spread[row * pairs..(row + 1) * pairs]);
+        }
+        // The slices' laws, interval by interval; the closing row's pair i is row 0's pair i + 1.
+        let none = Vec::new();
+        let at_row = |row: usize, i: usize| -> &Vec<(usize, f64, f64)> {
+            if row < n {
+                &curves.slices[row * pairs + i]
+            } else if i + 1 < pairs {
+                &curves.slices[i + 1]
+            } else {
+                &none
+            }
+        };
+        for k in 0..n {
+            for i in 0..pairs {
+                let (a, b) = (at_row(k, i), at_row(k + 1, i));
+                if a.iter().chain(b).all(|&(_, _, s)| s == 0.0) {
+                    continue;
+                }
+                let mut entries: Vec<LawEntry> = Vec::with_capacity(a.len().max(b.len()));
+                let find = |v: &Vec<(usize, f64, f64)>, j: usize| {
+                    v.iter().find(|e| e.0 == j).map(|e| (e.1, e.2))
+                };
+                let mut js: Vec<usize> = a.iter().chain(b).map(|e| e.0).collect();
+                js.sort_unstable();
+                js.dedup();
+                for j in js {
+                    // A slice in contact at one row only enters or leaves with its weight.
+                    let (wa, sa, wb, sb) = match (find(a, j), find(b, j)) {
+                        (Some((wa, sa)), Some((wb, sb))) => (wa, sa, wb, sb),
+                        (Some((wa, sa)), None) => (wa, sa, 0.0, sa),
+                        (None, Some((wb, sb))) => (0.0, sb, wb, sb),
+                        (None, None) => continue,
+                    };
+                    entries.push(LawEntry {
+                        lo: sa.min(sb),
+                        s_a: sa,
+                        ds: sb - sa,
+                        w_a: wa,
+                        dw: wb - wa,
+                    });
+                }
+                entries.sort_by(|x, y| x.lo.total_cmp(&y.lo));
+                let start = t.laws.len() as u32;
+                t.laws.extend(entries);
+                t.law_range[k * MAX_PAIRS + i] = [start, t.laws.len() as u32];
+            }
         }
         // The closing row (φ = 1) is the first one with the pairs renumbered: pair i at
         // engagement 1 + i is pair i + 1 at φ = 0, and the last pair has left contact.
         let (head, tail) = t.rows.split_at_mut(n * COLS);
         tail[..COL_K_PAIR].copy_from_slice(&head[..COL_K_PAIR]);
         for i in 0..MAX_PAIRS {
-            let (k, r) = if i + 1 < pairs {
-                (head[COL_K_PAIR + i + 1], head[COL_GAP + i + 1])
+            let (k, r, sp) = if i + 1 < pairs {
+                let j = i + 1;
+                (
+                    head[COL_K_PAIR + j],
+                    head[COL_GAP + j],
+                    head[COL_SPREAD + j],
+                )
             } else {
-                (0.0, 0.0)
+                (0.0, 0.0, 0.0)
             };
             tail[COL_K_PAIR + i] = k;
             tail[COL_GAP + i] = r;
+            tail[COL_SPREAD + i] = sp;
         }
         t.set_speed(omega1);
         t
@@ -895,6 +1099,9 @@ impl MeshTables {
             mu_mean: l(6),
             k_pair: std::array::from_fn(|i| l(COL_K_PAIR + i)),
             gap: std::array::from_fn(|i| l(COL_GAP + i)),
+            spread: std::array::from_fn(|i| l(COL_SPREAD + i)),
+            interval: k as u32,
+            frac: f,
         }
     }
 
@@ -911,7 +1118,57 @@ impl MeshTables {
             mu_mean: a[6],
             k_pair: std::array::from_fn(|i| a[COL_K_PAIR + i]),
             gap: std::array::from_fn(|i| a[COL_GAP + i]),
+            spread: std::array::from_fn(|i| a[COL_SPREAD + i]),
+            interval: row.min(self.n - 1) as u32,
+            frac: if row == self.n { 1.0 } else { 0.0 },
         }
+    }
+
+    /// Elastic drive-flank force at approach `a` (m) past the unloaded first contact
+    /// (a = x_n − b_h in the dynamics) for sample `s` of these tables (the per-tooth layer
+    /// applied or not): every slice of every pair in contact is a spring with its own wear gap,
+    /// Σ_i k_i Σ_j w_ij max(a − r_i − s_ij, 0), N, with the engaged stiffness
+    /// Σ_i k_i Σ_j w_ij \[a > r_i + s_ij\], N/m (w_ij = k_ij / k_i, Σ_j w_ij = 1; w and s
+    /// linear across the table interval). A pair whose slices share one gap at both ends of
+    /// the interval is one spring, k_i max(a − r_i, 0): without wear this is
+    /// [`MeshSample::drive_force`] bit for bit.
+    #[inline(always)]
+    pub fn drive_force(&self, s: &MeshSample, a: f64) -> (f64, f64) {
+        let (mut f, mut k) = (0.0, 0.0);
+        let base = s.interval as usize * MAX_PAIRS;
+        for i in 0..MAX_PAIRS {
+            let d = a - s.gap[i];
+            if d <= 0.0 {
+                continue;
+            }
+            let [lo, hi] = self.law_range[base + i];
+            if lo == hi {
+                f += s.k_pair[i] * d;
+                k += s.k_pair[i];
+                continue;
+            }
+            let (mut phi, mut w) = (0.0, 0.0);
+            for e in &self.laws[lo as usize..hi as usize] {
+                if e.lo >= d {
+                    break;
+                }
+                let sj = e.s_a + s.frac * e.ds;
+                if d > sj {
+                    let wj = e.w_a + s.frac * e.dw;
+                    phi += wj * (d - sj);
+                    w += wj;
+                }
+            }
+            f += s.k_pair[i] * phi;
+            k += s.k_pair[i] * w;
+        }
+        (f, k)
+    }
+
+    /// Heap the slices' laws hold, bytes.
+    pub fn law_bytes(&self) -> usize {
+        self.laws.len() * std::mem::size_of::<LawEntry>()
+            + self.law_range.len() * std::mem::size_of::<[u32; 2]>()
     }
 
     /// Load-sharing factors of the pairs at the table point nearest `phase` (ground truth and
