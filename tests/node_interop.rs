@@ -1876,16 +1876,10 @@ fn a_fleet_runs_two_gearboxes_in_their_namespaces_on_one_participant() {
     let Some(py) = peer_python() else { return };
     let _one = serial();
     let domain = 142;
-    let dir = common::tmp(&format!("fleet-{}", rand_suffix()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let fleet = dir.join("fleet.yaml");
-    std::fs::write(
-        &fleet,
+    let (dir, fleet, report, record_dir) = fleet_case(
+        "fleet",
         "instances:\n  - namespace: /gb1\n  - namespace: /plant/gb2\n    set: {speed_rpm: 3000, wear_cycles: 1.0e8}\n",
-    )
-    .unwrap();
-    let report = dir.join("report.json");
-    let record_dir = format!("record_dir={}", dir.join("bags").display());
+    );
     let node = NodeProc::start(
         domain,
         &[
@@ -2024,16 +2018,10 @@ fn a_fleet_runs_two_gearboxes_in_their_namespaces_on_one_participant() {
 fn sigterm_finalises_every_recording_of_a_fleet() {
     let Some(_py) = peer_python() else { return };
     let _one = serial();
-    let dir = common::tmp(&format!("fleet-sig-{}", rand_suffix()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let fleet = dir.join("fleet.yaml");
-    std::fs::write(
-        &fleet,
+    let (dir, fleet, report, record_dir) = fleet_case(
+        "fleet-sig",
         "instances:\n  - namespace: /gb1\n  - namespace: /gb2\n    set: {speed_rpm: 4000}\n",
-    )
-    .unwrap();
-    let record_dir = format!("record_dir={}", dir.join("bags").display());
-    let report = dir.join("report.json");
+    );
     let node = NodeProc::start(
         143,
         &[
@@ -2068,6 +2056,17 @@ fn sigterm_finalises_every_recording_of_a_fleet() {
         let bag = finalised_bag(&dir.join("bags").join(ns), ns);
         assert_eq!(inst["bags"][0].as_str(), bag.to_str(), "{inst}");
     }
+}
+
+/// A fleet case in a fresh folder: (the folder, its fleet.yaml holding `yaml`, the
+/// report-json path, the `record_dir=<folder>/bags` override).
+fn fleet_case(name: &str, yaml: &str) -> (PathBuf, PathBuf, PathBuf, String) {
+    let dir = common::tmp(&format!("{name}-{}", rand_suffix()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let fleet = dir.join("fleet.yaml");
+    std::fs::write(&fleet, yaml).unwrap();
+    let record_dir = format!("record_dir={}", dir.join("bags").display());
+    (dir.clone(), fleet, dir.join("report.json"), record_dir)
 }
 
 /// The one bag a ~3 s recording under `dir` left, finalised: its metadata.yaml counts every

@@ -212,19 +212,6 @@ fn wear_history_torque_decouples_the_wear_from_the_operating_load() {
 // past its first contact. References: the same closed forms of springs in parallel with initial
 // gaps, now per slice (Chen & Shao 2013's loaded TE with a lead deviation along the face).
 
-/// The pair model's force Σ_i k_i max(a − r_i, 0), as the tables gave it before the slices.
-fn pair_model_force(s: &MeshSample, a: f64) -> (f64, f64) {
-    let (mut f, mut k) = (0.0, 0.0);
-    for i in 0..MAX_PAIRS {
-        let d = a - s.gap[i];
-        if d > 0.0 {
-            f += s.k_pair[i] * d;
-            k += s.k_pair[i];
-        }
-    }
-    (f, k)
-}
-
 #[test]
 fn without_wear_the_slices_are_the_pair_model_bit_for_bit() {
     let m = model();
@@ -246,12 +233,13 @@ fn without_wear_the_slices_are_the_pair_model_bit_for_bit() {
         t.len() * MAX_PAIRS * 8,
         "no slice law is kept"
     );
+    // MeshSample::drive_force is the pair model's law Σ_i k_i max(a − r_i, 0).
     for q in 0..997 {
         let s = t.sample(q as f64 / 997.0);
         for a in [-1e-6, 0.0, 1e-9, 3e-6, 7.5e-6, 40e-6] {
             assert_eq!(
                 t.drive_force(&s, a),
-                pair_model_force(&s, a),
+                s.drive_force(a),
                 "phase {q}/997, a {a:e}"
             );
         }
@@ -275,7 +263,7 @@ fn uniform_wear_leaves_every_pair_one_spring() {
     for q in 0..200 {
         let s = t.sample(q as f64 / 200.0);
         for d in [2e-6, 9e-6] {
-            let (fa, fb) = (t.drive_force(&s, d).0, pair_model_force(&s, d).0);
+            let (fa, fb) = (t.drive_force(&s, d).0, s.drive_force(d).0);
             assert!((fa / fb - 1.0).abs() < 1e-12, "{fa} vs {fb}");
         }
     }
