@@ -171,6 +171,40 @@ fn params_command_prints_a_loadable_file() {
     assert_eq!(code, 0, "{err}");
 }
 
+/// `--params-file` is repeatable, later files over earlier ones (as `ros2 run --params-file`),
+/// and `--set` goes over both: the study's model with the study-dynamics profile.
+#[test]
+fn params_files_layer_in_order() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let (study, profile) = (
+        format!("{root}/params/study.yaml"),
+        format!("{root}/params/study-dynamics.yaml"),
+    );
+    let (code, out, err) = run(&["params", "--params-file", &study, "--params-file", &profile]);
+    assert_eq!(code, 0, "{err}");
+    let has = |out: &str, line: &str| out.lines().any(|l| l.trim() == line);
+    for line in [
+        "mesh_damping_model: \"ungated\"",
+        "load_torque_nm: 4.41",
+        "wear_load_torque_nm: 198.0",
+    ] {
+        assert!(has(&out, line), "`{line}` not in:\n{out}");
+    }
+    // The other order: study.yaml's load (198 N·m) over the profile's.
+    let (code, out, err) = run(&[
+        "params",
+        "--params-file",
+        &profile,
+        "--params-file",
+        &study,
+        "--set",
+        "backlash_half_width_um=20",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(has(&out, "load_torque_nm: 198.0"), "{out}");
+    assert!(has(&out, "backlash_half_width_um: 20"), "{out}");
+}
+
 /// `run --fleet` with a bad entry stops before any node exists: status 2 and the entry's
 /// index and key; a missing fleet file and `-r __ns:=` beside `--fleet` likewise.
 #[test]

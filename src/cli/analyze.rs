@@ -232,7 +232,7 @@ fn bag_params(path: &Path, args: &ParamArgs) -> Result<(Params, String), CliErro
     let note = if from_bag.is_some() {
         format!(
             "tooth counts z1 = {z1}, z2 = {z2} and the gearbox parameters from the bag's gearbox_sim record{}",
-            if args.set.is_empty() && args.params_file.is_none() {
+            if args.set.is_empty() && args.params_file.is_empty() {
                 ""
             } else {
                 " (under --params-file / --set)"

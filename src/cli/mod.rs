@@ -61,9 +61,10 @@ impl From<ConfigError> for CliError {
 /// Parameter sources shared by every command.
 #[derive(Debug, Clone, Args)]
 pub struct ParamArgs {
-    /// A ROS 2 parameter file (`gearbox_sim: ros__parameters: …`) layered over params/default.yaml.
+    /// A ROS 2 parameter file (`gearbox_sim: ros__parameters: …`) layered over params/default.yaml
+    /// (repeatable: later files over earlier ones, as `ros2 run --params-file`).
     #[arg(long, value_name = "FILE")]
-    pub params_file: Option<PathBuf>,
+    pub params_file: Vec<PathBuf>,
     /// Override one parameter, e.g. `--set speed_rpm=3000` (repeatable; units in the names).
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
@@ -73,14 +74,20 @@ impl ParamArgs {
     /// The defaults with the params file layered over them (no `--set` yet).
     pub fn layers_without_overrides(&self) -> Result<ParamLayers, CliError> {
         let mut layers = ParamLayers::defaults();
-        if let Some(path) = &self.params_file {
+        self.apply_files(&mut layers)?;
+        Ok(layers)
+    }
+
+    /// Layers the params files, in order, over `layers`.
+    fn apply_files(&self, layers: &mut ParamLayers) -> Result<(), CliError> {
+        for path in &self.params_file {
             let name = path.display().to_string();
             let text = std::fs::read_to_string(path).map_err(|e| {
                 CliError::Input(format!("{name}: cannot read the params file: {e}"))
             })?;
             layers.apply_file(&name, &text)?;
         }
-        Ok(layers)
+        Ok(())
     }
 
     /// The defaults, then `base` (a params-file text `(name, text)`, e.g. a bag's own
@@ -90,13 +97,7 @@ impl ParamArgs {
         if let Some((name, text)) = base {
             layers.apply_file(name, text)?;
         }
-        if let Some(path) = &self.params_file {
-            let name = path.display().to_string();
-            let text = std::fs::read_to_string(path).map_err(|e| {
-                CliError::Input(format!("{name}: cannot read the params file: {e}"))
-            })?;
-            layers.apply_file(&name, &text)?;
-        }
+        self.apply_files(&mut layers)?;
         for s in &self.set {
             layers.apply_override(s)?;
         }

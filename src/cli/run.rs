@@ -48,7 +48,7 @@ impl Default for RunArgs {
     fn default() -> Self {
         Self {
             params: ParamArgs {
-                params_file: None,
+                params_file: Vec::new(),
                 set: Vec::new(),
             },
             duration: None,
