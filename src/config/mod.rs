@@ -377,6 +377,8 @@ const UM: f64 = 1e-6;
 mod layers;
 mod validate;
 
+// For the edges that read YAML of their own (fleet files, dataset matrices).
+#[cfg(any(feature = "ros", feature = "dataset"))]
 pub(crate) use layers::yaml_message;
 pub use layers::{load, ParamLayers};
 

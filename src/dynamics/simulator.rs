@@ -137,10 +137,10 @@ pub struct Simulation {
     ramp_rate: f64,
     /// (cos, sin) of each shaft's cage angle.
     cage: [(f64, f64); 2],
-    /// The cage increments of [`Self::cage_increments`] for the (speed, acceleration) they
+    /// The increments of [`Self::cage_increments`] for the (speed, acceleration, step) they
     /// were computed at: at a constant speed every step has the same, so the four `sin_cos`
     /// per step are computed once.
-    cage_inc: ((f64, f64), CageIncrements),
+    cage_inc: ((f64, f64, f64), CageIncrements),
     /// The mesh excitation at the current time: the last step's final-stage one (its phase and
     /// rate are the current ones), `None` until a step has run or after the tables changed.
     excitation_now: Option<MeshExcitation>,
@@ -184,7 +184,7 @@ impl Simulation {
             omega_target: omega,
             ramp_rate: f64::INFINITY,
             cage: [(1.0, 0.0); 2],
-            cage_inc: ((f64::NAN, f64::NAN), [[(0.0, 1.0); 2]; 2]),
+            cage_inc: ((f64::NAN, f64::NAN, f64::NAN), [[(0.0, 1.0); 2]; 2]),
             excitation_now: None,
             shaft_angle: [0.0; 2],
             defect_cages: [None; 4],
@@ -416,7 +416,7 @@ impl Simulation {
     }
 
     /// (sin, cos) of the cage rotation over τ = h/2 and h, [stage][shaft], for the current
-    /// speed and commanded acceleration `accel`.
+    /// speed, step and commanded acceleration `accel`.
     fn cage_increments(&self, accel: f64) -> CageIncrements {
         let h = self.h;
         let mut inc = [[(0.0, 1.0); 2]; 2];
@@ -429,6 +429,15 @@ impl Simulation {
         inc
     }
 
+    /// [`Self::cage_increments`], from the cache when it holds this step's.
+    fn increments(&self, accel: f64) -> CageIncrements {
+        if self.cage_inc.0 == (self.omega, accel, self.h) {
+            self.cage_inc.1
+        } else {
+            self.cage_increments(accel)
+        }
+    }
+
     /// The step's kinematics; `with_stages`: also the mesh excitation at the three stage
     /// times (needed by the right-hand side, not by [`ModelAt::mesh_state`]).
     fn kinematics(&self, accel: f64, with_stages: bool) -> StepKinematics {
@@ -436,6 +445,8 @@ impl Simulation {
     }
 
     /// [`Self::kinematics`] and the shafts' cage rotations (cos, sin) at the step's end.
+    // Inlined so that the ~1.2 kB of kinematics are built where the step uses them, not copied.
+    #[inline(always)]
     fn kinematics_and_shaft_cages(
         &self,
         accel: f64,
@@ -449,11 +460,7 @@ impl Simulation {
             let (c0, s0) = *rot0;
             cage[0][s] = (c0, s0);
             if self.model.switches.cage_rotation {
-                let inc = if self.cage_inc.0 == (self.omega, accel) {
-                    self.cage_inc.1
-                } else {
-                    self.cage_increments(accel)
-                };
+                let inc = self.increments(accel);
                 for stage in 1..3 {
                     let (sd, cd) = inc[stage - 1][s];
                     cage[stage][s] = (c0 * cd - s0 * sd, s0 * cd + c0 * sd);
@@ -543,8 +550,8 @@ impl Simulation {
         } else {
             ((self.omega_target - self.omega) / h).clamp(-self.ramp_rate, self.ramp_rate)
         };
-        if self.cage_inc.0 != (self.omega, accel) {
-            self.cage_inc = ((self.omega, accel), self.cage_increments(accel));
+        if self.cage_inc.0 != (self.omega, accel, h) {
+            self.cage_inc = ((self.omega, accel, h), self.cage_increments(accel));
         }
         for b in 0..4 {
             if let Some(dc) = self.defect_cages[b] {
@@ -563,6 +570,7 @@ impl Simulation {
             tables: &self.tables,
             kin,
         };
+        let kin = &sys.kin;
         let mut y = self.y;
         self.rk.step(&sys, kin.t0, &mut y, h);
         if let Some(i) = y.iter().position(|v| !v.is_finite()) {
