@@ -84,9 +84,9 @@ struct DefectCage {
     slip: f64,
     /// Its SplitMix64 state.
     rng: u64,
-    /// (ω, a, s_n) the increments were computed for, and (sin, cos) of the cage rotation
+    /// (ω, a, s_n, h) the increments were computed for, and (sin, cos) of the cage rotation
     /// over τ = h/2 and h.
-    inc_key: (f64, f64, f64),
+    inc_key: (f64, f64, f64, f64),
     inc: [(f64, f64); 2],
 }
 
@@ -383,7 +383,7 @@ impl Simulation {
                     rng: slip
                         .seed
                         .wrapping_add((b as u64 + 1).wrapping_mul(0xD1B5_4A32_D192_ED03)),
-                    inc_key: (f64::NAN, f64::NAN, f64::NAN),
+                    inc_key: (f64::NAN, f64::NAN, f64::NAN, f64::NAN),
                     inc: [(0.0, 1.0); 2],
                 };
                 dc.draw(slip.rms);
@@ -485,7 +485,7 @@ impl Simulation {
                 a[b] = dc.angles;
             }
             if self.model.switches.cage_rotation {
-                let inc = if dc.inc_key == (self.omega, accel, dc.slip) {
+                let inc = if dc.inc_key == (self.omega, accel, dc.slip, h) {
                     dc.inc
                 } else {
                     self.defect_rotations(b, dc.slip, accel)
@@ -555,10 +555,10 @@ impl Simulation {
         }
         for b in 0..4 {
             if let Some(dc) = self.defect_cages[b] {
-                if dc.inc_key != (self.omega, accel, dc.slip) {
+                if dc.inc_key != (self.omega, accel, dc.slip, h) {
                     let inc = self.defect_rotations(b, dc.slip, accel);
                     if let Some(dc) = &mut self.defect_cages[b] {
-                        dc.inc_key = (self.omega, accel, dc.slip);
+                        dc.inc_key = (self.omega, accel, dc.slip, h);
                         dc.inc = inc;
                     }
                 }
@@ -728,6 +728,43 @@ mod tests {
     use crate::dynamics::bearing::{fault_orders, DefectKind};
     use crate::dynamics::model::GearboxParams;
     use crate::gear::mesh::MeshModel;
+
+    #[test]
+    fn cages_follow_a_step_size_changed_between_steps() {
+        // Reference: at a constant speed ω a cage turns κ ω t (κ: cage turns per pinion turn).
+        // The per-step rotation is cached; a step size set after steps must not reuse the
+        // old step's rotation (the healthy cages and a defective bearing's, without slip).
+        let (mut sim, _) = sim();
+        let d = BearingDefect {
+            bearing: 0,
+            kind: DefectKind::Outer,
+            width: 1e-3,
+            depth: 1e-4,
+            angle: 0.0,
+        };
+        sim.set_bearing_defects(&[d], no_slip()).unwrap();
+        let h = sim.step_size();
+        sim.advance(100).unwrap();
+        sim.set_step_size(0.5 * h).unwrap();
+        sim.advance(200).unwrap();
+        let turned = sim.pinion_speed() * sim.time();
+        for (s, &kappa) in sim.model.cage_per_pinion_angle.iter().enumerate() {
+            let (c, sn) = sim.cage[s];
+            let (want_s, want_c) = (kappa * turned).sin_cos();
+            assert!(
+                (c - want_c).abs() < 1e-9 && (sn - want_s).abs() < 1e-9,
+                "shaft {s}: ({c}, {sn}) vs ({want_c}, {want_s})"
+            );
+        }
+        let dc = sim.defect_cages[0].expect("bearing 1 has its defect");
+        let (want_s, want_c) = (sim.model.cage_per_pinion_angle[0] * turned).sin_cos();
+        assert!(
+            (dc.rot.0 - want_c).abs() < 1e-9 && (dc.rot.1 - want_s).abs() < 1e-9,
+            "defect cage ({}, {}) vs ({want_c}, {want_s})",
+            dc.rot.0,
+            dc.rot.1
+        );
+    }
 
     fn sim() -> (Simulation, GearboxParams) {
         let p = crate::dynamics::fixtures::gearbox_params();
