@@ -56,12 +56,35 @@ pub enum SensorError {
 /// Kaiser-window FIR decimator by an integer factor.
 #[derive(Debug, Clone)]
 pub struct FirDecimator {
+    /// The impulse response h[0..n], stored time-reversed (h[n − 1] first), so that the dot
+    /// product with the history (oldest first) runs forward over both.
     taps: Vec<f64>,
     /// Circular history of the last `taps.len()` inputs (doubled to read contiguously).
     history: Vec<f64>,
     pos: usize,
     factor: usize,
     phase: usize,
+}
+
+/// Σ a_i b_i in eight independent partial sums (a fixed order, so the result is the same on
+/// every CPU), which the compiler keeps in vector registers: one sequential sum would be one
+/// long chain of dependent additions.
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    const LANES: usize = 8;
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; LANES];
+    let (ca, cb) = (a.chunks_exact(LANES), b.chunks_exact(LANES));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        #[allow(clippy::needless_range_loop)] // three arrays indexed together
+        for l in 0..LANES {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
+    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7])) + tail
 }
 
 fn bessel_i0(x: f64) -> f64 {
@@ -107,6 +130,7 @@ impl FirDecimator {
             .collect();
         let sum: f64 = taps.iter().sum();
         taps.iter_mut().for_each(|t| *t /= sum);
+        taps.reverse();
         Self {
             history: vec![0.0; 2 * n],
             taps,
@@ -137,22 +161,17 @@ impl FirDecimator {
         let n = self.taps.len();
         self.history[self.pos] = x;
         self.history[self.pos + n] = x;
-        self.pos = (self.pos + 1) % n;
+        self.pos += 1;
+        if self.pos == n {
+            self.pos = 0;
+        }
         self.phase += 1;
         if self.phase < self.factor {
             return None;
         }
         self.phase = 0;
-        // history[pos..pos+n] is oldest → newest.
-        let window = &self.history[self.pos..self.pos + n];
-        Some(
-            window
-                .iter()
-                .rev()
-                .zip(&self.taps)
-                .map(|(a, b)| a * b)
-                .sum(),
-        )
+        // history[pos..pos+n] is oldest → newest; the taps are stored reversed.
+        Some(dot(&self.history[self.pos..self.pos + n], &self.taps))
     }
 }
 
@@ -396,6 +415,22 @@ mod tests {
         let r: f64 = f / 30_000.0;
         let expect = 10.0 / 2f64.sqrt() / ((1.0 - r * r).powi(2) + (r / 25.0).powi(2)).sqrt();
         assert!((rms / expect - 1.0).abs() < 0.01, "{rms} vs {expect}");
+    }
+
+    #[test]
+    fn dot_matches_the_sequential_sum_at_every_length() {
+        // Reference: the plain sequential Σ a_i b_i; the eight partial sums only reorder it,
+        // so they agree to rounding (≤ 1e-14 of Σ |a_i b_i|) at lengths with and without a tail.
+        for n in [0usize, 1, 7, 8, 9, 143, 171, 1000] {
+            let a: Vec<f64> = (0..n).map(|i| (0.37 * i as f64).sin()).collect();
+            let b: Vec<f64> = (0..n).map(|i| 1.0 / (1.0 + i as f64)).collect();
+            let seq: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
+            let scale: f64 = a.iter().zip(&b).map(|(x, y)| (x * y).abs()).sum();
+            assert!(
+                (dot(&a, &b) - seq).abs() <= 1e-14 * scale.max(1e-300),
+                "n = {n}"
+            );
+        }
     }
 
     #[test]
