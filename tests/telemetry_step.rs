@@ -36,8 +36,9 @@
 //! sensor model alone.
 
 use gearbox_sim::config::{load, Params};
+use gearbox_sim::dynamics::dof::N_DOF;
 use gearbox_sim::sensor::piezo::PiezoChain;
-use gearbox_sim::telemetry::{mesh_tables, Telemetry, TelemetryMessage};
+use gearbox_sim::telemetry::{faulted_simulation, mesh_tables, Telemetry, TelemetryMessage};
 use realfft::num_complex::Complex;
 use realfft::RealFftPlanner;
 
@@ -181,6 +182,91 @@ fn the_default_telemetry_step_keeps_every_sensor_within_one_percent_in_band() {
     assert!(
         l <= 0.005,
         "mesh line error {:.3} % at D = {chosen}",
+        100.0 * l
+    );
+}
+
+/// The two parts of the error above, apart: the sensor chain's own (its resonance, FIR and
+/// high-pass discretised at the internal rate D f_s) against the dynamics' (RK4 at h = 1/(D f_s)).
+///
+/// Reference: one trajectory at D = 60 (h = 0.33 µs); every chain is fed that trajectory's
+/// accelerations either at D = 60 or at every (60/D)-th step (the instants a run at D feeds), so
+/// the trajectory is the same and only the chain's rate differs. Same window, delay removal and
+/// criteria as above.
+///
+/// Measured (2026-12-17, defaults), worst sensor, chain only: D = 2: 0.91 % RMS / 0.21 % lines;
+/// 3: 0.28 / 0.069; 4: 0.12 / 0.014; 5: 0.061 / 0.0092; 6: 0.035 / 0.0025 %. Low-passing the trajectory at 45 kHz
+/// before feeding the chain changed none of them (D = 2: 0.92 %), so it is the chain's
+/// discretisation, not aliasing of the model's content above the band. Against the totals of
+/// the test above (D = 3: 1.33 % / 1.91 %, D = 4: 0.55 % / 0.53 %) the dynamics' step is what
+/// sets D; the chain alone would allow D = 3.
+#[test]
+fn the_sensor_chain_is_not_what_sets_the_telemetry_step() {
+    const FINE: usize = 60;
+    let base = load(None, &[]).expect("defaults validate");
+    let fs = base.telemetry.sample_rate;
+    let f_m = base.gear.z1 as f64 * base.operating.pinion_speed / (2.0 * std::f64::consts::PI);
+    let mut p = base.clone();
+    for s in &mut p.telemetry.sensors {
+        s.piezo.noise_density = 0.0;
+    }
+    let tables = mesh_tables(&p, p.operating.wear_cycles).expect("tables build");
+    let mut sim = faulted_simulation(&p, tables).expect("simulation builds");
+    sim.set_step_size(1.0 / (FINE as f64 * fs)).expect("a finer step is allowed");
+    let n_out = ((SKIP_S + SPAN_S) * fs).round() as usize;
+    let steps = n_out * FINE;
+    let dofs: Vec<usize> = p.telemetry.sensors.iter().map(|s| N_DOF + s.dof.pos()).collect();
+    let mut accel = vec![Vec::with_capacity(steps); dofs.len()];
+    for _ in 0..steps {
+        sim.step().expect("step");
+        let d = sim.last_step_derivative();
+        for (a, &q) in accel.iter_mut().zip(&dofs) {
+            a.push(d[q]);
+        }
+    }
+    let skip = (SKIP_S * fs).round() as usize;
+    // Sensor i's output with its chain at D, and the delay to remove (as in `run`).
+    let feed = |i: usize, d: usize| -> (Vec<f64>, f64) {
+        let mut chain =
+            PiezoChain::new(p.telemetry.sensors[i].piezo.clone(), d as f64 * fs, d).unwrap();
+        let tau = chain.delay() + 1.0 / (d as f64 * fs);
+        let out: Vec<f64> = accel[i]
+            .iter()
+            .step_by(FINE / d)
+            .filter_map(|&a| chain.push(a).map(f64::from))
+            .collect();
+        (out[skip..n_out].to_vec(), tau)
+    };
+    let reference: Vec<(Vec<f64>, f64)> = (0..dofs.len()).map(|i| feed(i, FINE)).collect();
+    let chosen = base.telemetry.steps_per_sample;
+    println!("steps/sample  chain-only in-band RMS error  worst mesh line (worst sensor)");
+    let mut at_chosen = None;
+    for d in [2usize, 3, 4, 5, 6] {
+        let mut worst = (0.0f64, 0.0f64);
+        for (i, (r, tr)) in reference.iter().enumerate() {
+            let (x, tx) = feed(i, d);
+            let (e, l) = errors(&x, tx, r, *tr, fs, f_m);
+            worst = (worst.0.max(e), worst.1.max(l));
+        }
+        println!(
+            "{d:>12}  {:>26.4} %  {:>13.4} %",
+            100.0 * worst.0,
+            100.0 * worst.1
+        );
+        if d == chosen {
+            at_chosen = Some(worst);
+        }
+    }
+    let (e, l) = at_chosen.expect("the default steps_per_sample is one of those measured");
+    // At the default D the chain's own share is at most a tenth of each criterion.
+    assert!(
+        e <= 0.001,
+        "chain-only in-band RMS error {:.4} % at D = {chosen}",
+        100.0 * e
+    );
+    assert!(
+        l <= 0.0005,
+        "chain-only mesh line error {:.4} % at D = {chosen}",
         100.0 * l
     );
 }
