@@ -195,9 +195,9 @@ fn the_default_telemetry_step_keeps_every_sensor_within_one_percent_in_band() {
 /// criteria as above.
 ///
 /// Measured (2026-12-17, defaults), worst sensor, chain only: D = 2: 0.91 % RMS / 0.21 % lines;
-/// 3: 0.28 / 0.069; 4: 0.12 / 0.014; 5: 0.061 / 0.0092; 6: 0.035 / 0.0025 %. Low-passing the trajectory at 45 kHz
-/// before feeding the chain changed none of them (D = 2: 0.92 %), so it is the chain's
-/// discretisation, not aliasing of the model's content above the band. Against the totals of
+/// 3: 0.28 / 0.069; 4: 0.12 / 0.014; 5: 0.061 / 0.0092; 6: 0.035 / 0.0025 %. Low-passing the
+/// trajectory at 45 kHz before feeding the chain changed none of them (D = 2: 0.92 %), so it is
+/// the chain's discretisation, not aliasing of the model's content above the band. Against the totals of
 /// the test above (D = 3: 1.33 % / 1.91 %, D = 4: 0.55 % / 0.53 %) the dynamics' step is what
 /// sets D; the chain alone would allow D = 3.
 #[test]
