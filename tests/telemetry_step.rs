@@ -212,10 +212,16 @@ fn the_sensor_chain_is_not_what_sets_the_telemetry_step() {
     }
     let tables = mesh_tables(&p, p.operating.wear_cycles).expect("tables build");
     let mut sim = faulted_simulation(&p, tables).expect("simulation builds");
-    sim.set_step_size(1.0 / (FINE as f64 * fs)).expect("a finer step is allowed");
+    sim.set_step_size(1.0 / (FINE as f64 * fs))
+        .expect("a finer step is allowed");
     let n_out = ((SKIP_S + SPAN_S) * fs).round() as usize;
     let steps = n_out * FINE;
-    let dofs: Vec<usize> = p.telemetry.sensors.iter().map(|s| N_DOF + s.dof.pos()).collect();
+    let dofs: Vec<usize> = p
+        .telemetry
+        .sensors
+        .iter()
+        .map(|s| N_DOF + s.dof.pos())
+        .collect();
     let mut accel = vec![Vec::with_capacity(steps); dofs.len()];
     for _ in 0..steps {
         sim.step().expect("step");

@@ -519,9 +519,15 @@ impl Simulation {
         if with_stages {
             let zf = self.model.z1 / (2.0 * PI);
             for (stage, tau) in [0.0, 0.5 * h, h].into_iter().enumerate() {
-                let phase = phase0 + zf * tau * (self.omega + 0.5 * accel * tau);
-                let rate = zf * (self.omega + accel * tau);
-                kin.stages[stage] = self.model.mesh_excitation(&self.tables, phase, rate);
+                kin.stages[stage] = match (stage, &self.excitation_now) {
+                    // The last step's final stage is this one's first: the same instant.
+                    (0, Some(now)) => *now,
+                    _ => {
+                        let phase = phase0 + zf * tau * (self.omega + 0.5 * accel * tau);
+                        let rate = zf * (self.omega + accel * tau);
+                        self.model.mesh_excitation(&self.tables, phase, rate)
+                    }
+                };
             }
         }
         (kin, shaft_cage[2])
@@ -764,6 +770,60 @@ mod tests {
             dc.rot.0,
             dc.rot.1
         );
+    }
+
+    #[test]
+    fn a_steps_first_stage_excitation_is_the_last_steps_final_one() {
+        // Reference: the excitation computed afresh at the current phase and speed. A step
+        // takes its first stage's from the last step's final stage (the same instant); it
+        // must agree to rounding after steps at a constant speed, during a speed ramp, after
+        // the step size changes and after a table swap (which drops the kept one).
+        let (mut sim, _) = sim();
+        let zf = sim.model.z1 / (2.0 * PI);
+        let check = |sim: &Simulation, when: &str| {
+            let kept = sim
+                .excitation_now
+                .expect("a step keeps its final excitation");
+            let fresh =
+                sim.model
+                    .mesh_excitation(&sim.tables, sim.table_phase(), zf * sim.pinion_speed());
+            let close = |a: f64, b: f64, scale: f64| (a - b).abs() <= 1e-9 * scale;
+            let k = fresh.sample.k_m.abs();
+            assert!(close(kept.sample.k_m, fresh.sample.k_m, k), "{when}: k_m");
+            let te = fresh.e.abs().max(fresh.e_wear.abs()).max(1e-9);
+            assert!(
+                close(kept.e, fresh.e, te),
+                "{when}: e {} vs {}",
+                kept.e,
+                fresh.e
+            );
+            assert!(close(kept.e_wear, fresh.e_wear, te), "{when}: e_wear");
+            let rate = fresh.e_dot.abs().max(1e-9);
+            assert!(close(kept.e_dot, fresh.e_dot, rate), "{when}: e_dot");
+            assert!(
+                close(kept.sample.friction_force, fresh.sample.friction_force, 1.0),
+                "{when}: friction"
+            );
+        };
+        sim.advance(500).unwrap();
+        check(&sim, "constant speed");
+        let w = sim.pinion_speed();
+        sim.set_speed_target(0.9 * w, 2000.0).unwrap();
+        sim.advance(300).unwrap();
+        assert!(sim.pinion_speed() < w, "the ramp is under way");
+        check(&sim, "speed ramp");
+        let h = sim.step_size();
+        sim.set_step_size(0.5 * h).unwrap();
+        sim.advance(77).unwrap();
+        check(&sim, "halved step");
+        let worn = MeshModel::new(&crate::gear::fixtures::mesh_params()).tables_for_wear(2e8);
+        sim.set_tables(worn);
+        assert!(
+            sim.excitation_now.is_none(),
+            "a table swap drops the kept excitation"
+        );
+        sim.step().unwrap();
+        check(&sim, "after a table swap");
     }
 
     fn sim() -> (Simulation, GearboxParams) {
