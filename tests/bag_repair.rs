@@ -53,11 +53,27 @@ fn check_values(msgs: &[(u64, AccelerationBlock)]) {
 fn sigkilled_recording_is_repaired() {
     // Killed right after a flush, and a little later (mid-chunk, maybe mid-write).
     for (round, delay_ms) in [0u64, 7, 23].into_iter().enumerate() {
-        killed_recording_round(&format!("killed-bag-{round}"), delay_ms);
+        killed_recording_round(&format!("killed-bag-{round}"), delay_ms, None);
     }
 }
 
-fn killed_recording_round(name: &str, delay_ms: u64) {
+/// The MCAP magic (MCAP specification: 0x89, "MCAP", '0', "\r\n").
+const MCAP_MAGIC: [u8; 8] = [0x89, b'M', b'C', b'A', b'P', b'0', b'\r', b'\n'];
+
+#[test]
+fn a_split_file_cut_inside_its_magic_is_repaired() {
+    // Killed right after the recorder opened its next split file (seen once in a test run
+    // next to a busy core): that file holds none or only part of the magic. It holds no
+    // message, so the repair keeps every other one and makes it a complete, empty MCAP file.
+    for (round, cut) in [0usize, 5].into_iter().enumerate() {
+        killed_recording_round(&format!("cut-magic-{round}"), 0, Some(&MCAP_MAGIC[..cut]));
+    }
+}
+
+/// A recording by `bag record-test-loop` killed `delay_ms` after its 3000th message was
+/// flushed, then repaired; `next_file`: the bytes of one more split file, as if it had just
+/// been opened when the kill came.
+fn killed_recording_round(name: &str, delay_ms: u64, next_file: Option<&[u8]>) {
     let dir = tmp(name);
     let _ = std::fs::remove_dir_all(&dir);
     let mut child = Command::new(env!("CARGO_BIN_EXE_gearbox-sim"))
@@ -98,6 +114,10 @@ fn killed_recording_round(name: &str, delay_ms: u64) {
     );
     assert_eq!(unfinished, 1, "{name}: only the last file is unfinished");
     check_values(&before);
+    if let Some(bytes) = next_file {
+        let n = std::fs::read_dir(&dir).unwrap().count();
+        std::fs::write(dir.join(format!("{name}_{n}.mcap")), bytes).unwrap();
+    }
     let files_before = std::fs::read_dir(&dir).unwrap().count();
     assert!(files_before >= 2, "{name}: the recording was split");
 

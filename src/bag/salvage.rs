@@ -232,7 +232,10 @@ pub fn salvage_file(path: &Path) -> Result<FileSalvage, BagError> {
 
 /// [`salvage_file`] on bytes already read; `path` names them in errors and the report.
 pub fn salvage_bytes(path: &Path, data: &[u8]) -> Result<FileSalvage, BagError> {
-    if data.len() < MAGIC.len() || &data[..MAGIC.len()] != MAGIC {
+    // A file cut before its magic was whole (a recorder killed right after it opened the
+    // next split file: 0 to 7 bytes, all of them the magic's) holds nothing, and is no error.
+    let cut_in_magic = data.len() < MAGIC.len() && data[..] == MAGIC[..data.len()];
+    if !cut_in_magic && (data.len() < MAGIC.len() || &data[..MAGIC.len()] != MAGIC) {
         return Err(BagError::NotABag {
             path: path.to_path_buf(),
             reason: "no MCAP magic at the start of the file".into(),
@@ -246,8 +249,8 @@ pub fn salvage_bytes(path: &Path, data: &[u8]) -> Result<FileSalvage, BagError> 
     let mut statistics: Option<u64> = None;
     let mut has_footer = false;
     let mut unreadable = 0u64;
-    let mut pos = MAGIC.len();
     let n = data.len();
+    let mut pos = MAGIC.len().min(n);
     // Resumes the walk at the next chunk that decodes after a damaged place at `from`,
     // counting the bytes in between as unreadable.
     let resync = |from: usize,
