@@ -6,6 +6,8 @@
 //! GEARBOX_SIM_PYTHON). Under CI (CI=true) a missing peer fails the test; elsewhere the test
 //! skips with a loud message.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -65,9 +67,7 @@ fn python_or_skip() -> Option<PathBuf> {
 }
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("gearbox-sim-interop-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    let p = d.join(name);
+    let p = common::scratch_dir("gearbox-sim-interop").join(name);
     let _ = std::fs::remove_dir_all(&p);
     p
 }

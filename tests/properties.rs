@@ -5,6 +5,8 @@
 //! `replay` and `repair`. The property everywhere: no panic, no hang; what is accepted is
 //! valid (no NaN or infinity in the validated parameters), what is refused carries a message.
 
+mod common;
+
 use std::path::Path;
 
 use proptest::prelude::*;
@@ -290,7 +292,7 @@ const REFERENCE_MESSAGES: u64 = 60;
 fn reference_bag() -> &'static [u8] {
     static BAG: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
     BAG.get_or_init(|| {
-        let dir = std::env::temp_dir().join(format!("gearbox-props-{}", std::process::id()));
+        let dir = common::scratch_dir("gearbox-props").join("reference");
         let _ = std::fs::remove_dir_all(&dir);
         let options = BagOptions {
             chunk_size: 2_000,
@@ -314,8 +316,7 @@ fn reference_bag() -> &'static [u8] {
 
 /// This thread's scratch MCAP file.
 fn scratch_file() -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("gearbox-props-scratch-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("dir");
+    let dir = common::scratch_dir("gearbox-props-scratch");
     let name = format!("{:?}.mcap", std::thread::current().id())
         .replace(|c: char| !c.is_ascii_alphanumeric() && c != '.', "_");
     dir.join(Path::new(&name))

@@ -17,11 +17,50 @@ pub fn run(args: &[&str]) -> (i32, String, String) {
     )
 }
 
-/// A path in a per-process temporary folder (created).
+/// A path in this test process's scratch folder (created): `<target>/tmp/gearbox-sim-tests-<pid>`.
+#[allow(dead_code)]
 pub fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("gearbox-sim-tests-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir.join(name)
+    scratch_dir("gearbox-sim-tests").join(name)
+}
+
+/// This process's scratch folder `<target>/tmp/<prefix>-<pid>` (cargo's CARGO_TARGET_TMPDIR, so
+/// `cargo clean` removes it), created on first use. The test harness has no teardown, so a
+/// folder outlives its process; on first use the folders of the same prefix whose process is
+/// gone are removed, which keeps one run's worth of scratch (the suite writes about 100 MB per
+/// test binary) instead of every run's.
+pub fn scratch_dir(prefix: &str) -> PathBuf {
+    let root = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
+    let dir = root.join(format!("{prefix}-{}", std::process::id()));
+    if !dir.is_dir() {
+        sweep_dead(&root, prefix);
+        std::fs::create_dir_all(&dir).expect("scratch dir");
+    }
+    dir
+}
+
+/// Removes `root/<prefix>-<pid>` for every pid with no live process (Linux's /proc; elsewhere
+/// nothing is removed).
+fn sweep_dead(root: &std::path::Path, prefix: &str) {
+    if !std::path::Path::new("/proc/self").exists() {
+        return;
+    }
+    let Ok(entries) = std::fs::read_dir(root) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(pid) = name
+            .to_str()
+            .and_then(|n| n.strip_prefix(prefix))
+            .and_then(|n| n.strip_prefix('-'))
+            .and_then(|n| n.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        if !std::path::Path::new(&format!("/proc/{pid}")).exists() {
+            let _ = std::fs::remove_dir_all(entry.path());
+        }
+    }
 }
 
 /// The python with the interop peers (mcap, mcap-ros2-support, rosbags): GEARBOX_SIM_PYTHON
