@@ -57,9 +57,19 @@ struct NodeProc {
 
 impl NodeProc {
     fn start(domain: u16, args: &[&str], extra_env: &[(&str, &str)]) -> Self {
+        Self::spawn(Command::new(node_bin()), domain, args, extra_env)
+    }
+
+    /// As `start`, the node and every thread it makes pinned to CPU `cpu` (taskset).
+    fn start_pinned(cpu: usize, domain: u16, args: &[&str], extra_env: &[(&str, &str)]) -> Self {
+        let mut cmd = Command::new("taskset");
+        cmd.args(["-c", &cpu.to_string()]).arg(node_bin());
+        Self::spawn(cmd, domain, args, extra_env)
+    }
+
+    fn spawn(mut cmd: Command, domain: u16, args: &[&str], extra_env: &[(&str, &str)]) -> Self {
         let stderr_path = common::tmp(&format!("node-{domain}-{}.err", rand_suffix()));
         let stderr = std::fs::File::create(&stderr_path).unwrap();
-        let mut cmd = Command::new(node_bin());
         cmd.args(args)
             .env("ROS_DOMAIN_ID", domain.to_string())
             .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -209,6 +219,92 @@ fn check_node_samples_in(py: &Path, npz: &Path, bag: &str, ns: &str) -> Value {
 /// once: the block rate (100 Hz = 51 200 / 512), no gap in first_sample_index, every sample
 /// decoded finite; and the reliable reader's samples equal the node's own recording of what
 /// it published (checked by tests/interop/check_node_samples.py with mcap-ros2-support).
+/// A stall of the node (its CPU taken for STALL_MS by a SCHED_FIFO busy loop: no signal, as a
+/// busy or overcommitted machine stalls it) makes the publisher send the stalled stretch's
+/// blocks back to back; a best-effort reader (the only reader, so rustdds trims the reliable
+/// writer's history on insert) still gets every block. At the former keep-last 10, a 200 ms stall
+/// lost 9 blocks per topic here; the history now covers one second of blocks. Needs real-time
+/// scheduling (root or CAP_SYS_NICE) for `chrt`; without it the test says so and skips.
+#[test]
+fn a_stalled_node_loses_no_block_to_best_effort_readers() {
+    const STALL_MS: u64 = 300;
+    let Some(py) = peer_python() else { return };
+    let _one = serial();
+    let rt_ok = Command::new("chrt")
+        .args(["-f", "10", "true"])
+        .status()
+        .is_ok_and(|s| s.success());
+    if !rt_ok {
+        eprintln!(
+            "\n!!!!!!!! SKIPPING: `chrt -f` refused (no real-time scheduling here) !!!!!!!!\n"
+        );
+        return;
+    }
+    let domain = 151;
+    let report = common::tmp("node-stall-report.json");
+    let node = NodeProc::start_pinned(
+        0,
+        domain,
+        &[
+            "run",
+            "--duration",
+            "14",
+            "--report-json",
+            report.to_str().unwrap(),
+        ],
+        &[],
+    );
+    let be = peer_spawn(
+        &py,
+        domain,
+        &[
+            "subscribe",
+            "--ns",
+            "/",
+            "--topics",
+            ACCEL,
+            "--duration",
+            "9",
+            "--wait-match",
+            "10",
+            "--reliability",
+            "best_effort",
+        ],
+    );
+    // The reader matches within a few seconds; stall the node in the middle of its window.
+    std::thread::sleep(Duration::from_secs(5));
+    let busy = format!(
+        "import time\nend = time.monotonic() + {}\nwhile time.monotonic() < end: pass",
+        STALL_MS as f64 / 1000.0
+    );
+    let stalled = Command::new("chrt")
+        .args(["-f", "10", "taskset", "-c", "0"])
+        .arg(&py)
+        .args(["-c", &busy])
+        .status()
+        .expect("chrt runs");
+    assert!(stalled.success(), "the busy loop ran");
+    let (code_be, v) = be.join().unwrap();
+    let (code, log) = node.wait(Duration::from_secs(40));
+    assert_eq!(code, 0, "{log}");
+    let r = read_report(&report);
+    eprintln!("node: {r}");
+    // The stall reached the publisher (else this test shows nothing).
+    let lateness = r["publish_lateness_max_s"].as_f64().unwrap();
+    assert!(
+        lateness > 0.8 * STALL_MS as f64 / 1000.0,
+        "publish lateness max {lateness} s: the stall did not hold up the publisher"
+    );
+    assert_eq!(code_be, 0, "{v}");
+    for topic in ACCEL.split(',') {
+        let t = &v["topics"][topic];
+        assert_eq!(t["gaps"], 0, "{topic}: {t}");
+        assert_eq!(t["missing_samples"], 0, "{topic}: {t}");
+        let count = t["count"].as_u64().unwrap();
+        assert!(count >= 850, "{topic}: {count} blocks in 9 s: {t}");
+    }
+}
+
 #[test]
 fn accel_topics_stream_gap_free_to_reliable_and_best_effort_readers() {
     let Some(py) = peer_python() else { return };

@@ -253,7 +253,10 @@ fn run_in(
             settings.params.node.indicator_window_samples,
         )
         .map_err(|e| NodeError::Setup(e.to_string()))?;
-        Some((live, make_indicator_publishers(&mut node, &settings)?))
+        Some((
+            live,
+            make_indicator_publishers(&mut node, &settings, realtime_factor)?,
+        ))
     } else {
         None
     };
@@ -469,6 +472,18 @@ mod tests {
         assert_eq!(full_topic("/plant", "/diagnostics", &[]), "/diagnostics");
         let remaps = vec![("state".to_string(), "truth".to_string())];
         assert_eq!(full_topic("/gb", "state", &remaps), "/gb/truth");
+    }
+
+    /// One second of blocks: 100 at the defaults (512 samples at 51.2 kHz, 10 ms a block),
+    /// scaled by a faster pace, real time for "as fast as possible" (0), never below 10.
+    #[test]
+    fn the_sensor_history_holds_one_second_of_blocks() {
+        let block = 512.0 / 51_200.0;
+        assert_eq!(topics::sensor_history_depth(block, 1.0), 100);
+        assert_eq!(topics::sensor_history_depth(block, 2.0), 200);
+        assert_eq!(topics::sensor_history_depth(block, 0.0), 100);
+        assert_eq!(topics::sensor_history_depth(block, 0.25), 100);
+        assert_eq!(topics::sensor_history_depth(0.5, 1.0), 10);
     }
 
     /// The defaults with `sets` applied (key, JSON value), validated.

@@ -26,16 +26,44 @@ pub(super) fn full_topic(namespace: &str, rel: &str, remaps: &[(String, String)]
     full
 }
 
-pub(super) fn sensor_qos(reliable: bool) -> ros2_client::QosProfile {
+/// Wall-clock time the sensor topics' writer history covers, s.
+///
+/// The publisher thread sends a stalled stretch's blocks back to back once it runs again, and
+/// rustdds (0.15) stores a sample in the writer's KEEP_LAST history and sends it from there on
+/// its event-loop thread; a reliable writer with no reliable reader matched (only best-effort
+/// readers) and a best-effort writer trim that history on insert, before the sample is sent.
+/// At the former depth of 10 a 200 ms stall of the node lost 9 of its 20 blocks per topic to a
+/// best-effort reader (tests/node_interop.rs::a_stalled_node_loses_no_block_to_best_effort_readers).
+pub(super) const SENSOR_HISTORY_S: f64 = 1.0;
+
+/// KEEP_LAST depth of the sensor topics: SENSOR_HISTORY_S of blocks at the node's pace
+/// (`block_duration` s of simulated time per block, `realtime_factor` simulated s per wall s;
+/// 0, as fast as possible, counts as 1), at least 10.
+pub(super) fn sensor_history_depth(block_duration: f64, realtime_factor: f64) -> usize {
+    let blocks_per_s = realtime_factor.max(1.0) / block_duration;
+    (SENSOR_HISTORY_S * blocks_per_s)
+        .ceil()
+        .clamp(10.0, 10_000.0) as usize
+}
+
+pub(super) fn sensor_qos(reliable: bool, depth: usize) -> ros2_client::QosProfile {
     let q = ros2_client::QosProfile::publisher_default()
         .durability(Durability::Volatile)
-        .history(History::KeepLast { depth: 10 });
+        .history(History::KeepLast { depth });
     if reliable {
         q.reliability_reliable(WhenFull::Wait(Duration::from_millis(2)))
     } else {
         q.reliability_best_effort()
-            .history(History::KeepLast { depth: 5 })
     }
+}
+
+/// The sensor topics' QoS for these settings (see [`sensor_history_depth`]).
+fn sensor_qos_for(s: &NodeSettings, realtime_factor: f64) -> ros2_client::QosProfile {
+    let t = &s.params.telemetry;
+    sensor_qos(
+        s.params.node.sensor_reliable,
+        sensor_history_depth(t.block_samples as f64 / t.sample_rate, realtime_factor),
+    )
 }
 
 pub(super) struct Publishers {
@@ -67,7 +95,7 @@ pub(super) fn make_publishers(
     s: &NodeSettings,
     realtime_factor: f64,
 ) -> Result<Publishers, NodeError> {
-    let qos = sensor_qos(s.params.node.sensor_reliable);
+    let qos = sensor_qos_for(s, realtime_factor);
     let mut names = BTreeMap::new();
     let mut accel = BTreeMap::new();
     for sensor in &s.params.telemetry.sensors {
@@ -174,8 +202,9 @@ pub(super) fn published_topics(
 pub(super) fn make_indicator_publishers(
     node: &mut Node,
     s: &NodeSettings,
+    realtime_factor: f64,
 ) -> Result<BTreeMap<String, (String, Publisher<VibrationIndicators>)>, NodeError> {
-    let qos = sensor_qos(s.params.node.sensor_reliable);
+    let qos = sensor_qos_for(s, realtime_factor);
     let mut out = BTreeMap::new();
     for sensor in &s.params.telemetry.sensors {
         let full = full_topic(
