@@ -1011,6 +1011,64 @@ fn replay_reaches_a_cyclone_subscriber_with_count_and_timing() {
 /// the message counts the file holds); a recording directory that cannot be written stops the
 /// recording, not the node; at realtime_factor 0 the node runs as fast as it can and publishes
 /// /clock.
+/// Ctrl-Z (SIGTSTP) is refused with a warning and the node streams on without a gap. A stop and
+/// continue (SIGSTOP then SIGCONT: a debugger, a suspend) ends rustdds 0.15's event loop (its
+/// poll returns EINTR), so the node stops with exit code 1, an error naming what happened, and
+/// its recording finalised, instead of running on without DDS (before: exit 0 at the end of the
+/// run, nothing published after the stop).
+#[test]
+fn ctrl_z_is_refused_and_a_stop_then_continue_stops_the_node_loudly() {
+    let Some(py) = peer_python() else { return };
+    let _one = serial();
+    let domain = 152;
+    let rec = common::tmp("node-rec-stop-cont");
+    let _ = std::fs::remove_dir_all(&rec);
+    let record_dir = format!("record_dir:={}", rec.display());
+    let node = NodeProc::start(
+        domain,
+        &["run", "--ros-args", "-p", "record:=true", "-p", &record_dir],
+        &[],
+    );
+    let topic = "accel/bearing1_radial";
+    let listener = peer_spawn(
+        &py,
+        domain,
+        &[
+            "subscribe",
+            "--ns",
+            "/",
+            "--topics",
+            topic,
+            "--duration",
+            "6",
+        ],
+    );
+    std::thread::sleep(Duration::from_secs(3));
+    node.signal("TSTP");
+    let (code_l, v) = listener.join().unwrap();
+    assert_eq!(code_l, 0, "{v}");
+    let t = &v["topics"][topic];
+    assert_eq!(t["gaps"], 0, "{t}");
+    // 6 s at 100 blocks/s, the SIGTSTP inside the window: the stream went on after it.
+    let count = t["count"].as_u64().unwrap();
+    assert!(count >= 580, "{count} blocks in 6 s: {t}");
+    assert!(
+        node.log().contains("SIGTSTP (Ctrl-Z) refused"),
+        "{}",
+        node.log()
+    );
+    node.signal("STOP");
+    std::thread::sleep(Duration::from_millis(300));
+    node.signal("CONT");
+    let (code, log) = node.wait(Duration::from_secs(15));
+    assert_eq!(code, 1, "{log}");
+    assert!(
+        log.contains("the process was stopped and continued"),
+        "{log}"
+    );
+    finalised_bag(&rec, "SIGSTOP + SIGCONT");
+}
+
 #[test]
 fn signals_finalise_the_recording_and_a_bad_record_dir_never_stops_the_node() {
     let Some(py) = peer_python() else { return };

@@ -138,8 +138,14 @@ pub fn run(args: &RunArgs, ros: &RosArgs) -> Result<(), CliError> {
             match r {
                 Ok(report) => {
                     eprintln!("gearbox-sim {ns}: {}", summary(report));
-                    if let StopReason::ModelError(e) = &report.stop {
-                        failed.push(format!("{ns}: the model stopped: {e}"));
+                    match &report.stop {
+                        StopReason::ModelError(e) => {
+                            failed.push(format!("{ns}: the model stopped: {e}"))
+                        }
+                        StopReason::Resumed => {
+                            failed.push(format!("{ns}: {}", node::RESUMED_MESSAGE))
+                        }
+                        _ => {}
                     }
                     let mut j = report_json(report);
                     j["namespace"] = serde_json::json!(ns);
@@ -203,6 +209,7 @@ pub fn run(args: &RunArgs, ros: &RosArgs) -> Result<(), CliError> {
     }
     match report.stop {
         StopReason::ModelError(e) => Err(CliError::Run(format!("the model stopped: {e}"))),
+        StopReason::Resumed => Err(CliError::Run(node::RESUMED_MESSAGE.to_string())),
         _ => Ok(()),
     }
 }
@@ -216,6 +223,7 @@ fn summary(report: &node::RunReport) -> String {
             StopReason::Signal(s) => s.to_string(),
             StopReason::ModelError(e) => format!("model error: {e}"),
             StopReason::EndOfLife(e) => format!("end of life: {e}"),
+            StopReason::Resumed => "the process was stopped and continued".to_string(),
         },
         report.blocks_published,
         report.simulated_s,
@@ -247,6 +255,7 @@ fn report_json(report: &node::RunReport) -> serde_json::Value {
             StopReason::Signal(s) => s.to_string(),
             StopReason::ModelError(_) => "model_error".to_string(),
             StopReason::EndOfLife(_) => "end_of_life".to_string(),
+            StopReason::Resumed => "resumed".to_string(),
         },
         "model_error": match &report.stop { StopReason::ModelError(e) => Some(e.clone()), _ => None },
         "end_of_life": match &report.stop { StopReason::EndOfLife(e) => Some(e.clone()), _ => None },

@@ -3,6 +3,7 @@
 //! live Foxglove view, and bag replay. Nothing in the physics imports from here.
 
 pub mod args;
+pub mod dds;
 pub mod fleet;
 pub mod foxglove;
 pub mod node;

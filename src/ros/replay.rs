@@ -17,7 +17,7 @@ use rustdds::{
 };
 
 use crate::bag::reader::BagReader;
-use crate::ros::args::{DiscoveryRange, RosEnv};
+use crate::ros::args::RosEnv;
 
 /// A message as recorded: the CDR payload after the 4-byte encapsulation header.
 pub struct RawCdr(pub Vec<u8>);
@@ -146,13 +146,7 @@ pub fn replay(
             });
         }
     }
-    let mut builder = rustdds::DomainParticipantBuilder::new(env.domain_id);
-    if env.range == DiscoveryRange::Localhost {
-        builder = builder.with_only_networks([std::net::IpAddr::from([127, 0, 0, 1])]);
-    }
-    let participant = builder
-        .build()
-        .map_err(|e| ReplayError::Ros(format!("{e:?}")))?;
+    let participant = crate::ros::dds::participant(env).map_err(ReplayError::Ros)?;
     let publisher = participant
         .create_publisher(&QosPolicies::qos_none())
         .map_err(|e| ReplayError::Ros(format!("{e:?}")))?;

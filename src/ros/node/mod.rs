@@ -79,7 +79,16 @@ pub enum StopReason {
     /// A gear reached its wear limit with `end_of_life: stop` (the message names it): the
     /// block at the limit was the last published.
     EndOfLife(String),
+    /// The process was stopped (SIGSTOP, a debugger, a system suspend) and continued
+    /// (SIGCONT). rustdds 0.15's event-loop threads end on the EINTR that a stop makes their
+    /// poll return (Linux returns it from epoll_wait after a stop even without a handler), so
+    /// the node could no longer publish, discover or answer: it stops, recordings finalised,
+    /// rather than run on silent.
+    Resumed,
 }
+
+/// What `StopReason::Resumed` tells the user.
+pub const RESUMED_MESSAGE: &str = "the process was stopped and continued (SIGSTOP, a debugger or a suspend, then SIGCONT): the DDS library's event loop (rustdds 0.15) ends on the interrupted poll a stop causes, so the node could no longer publish or answer; it stopped with its recordings finalised. Start it again";
 
 /// What a run did.
 #[derive(Debug, Clone)]
@@ -211,11 +220,7 @@ fn start_view(
 
 /// The DDS participant and its ROS 2 context: loopback only when the environment says so.
 fn new_context(env: &RosEnv) -> Result<Context, NodeError> {
-    let mut builder = rustdds::DomainParticipantBuilder::new(env.domain_id);
-    if env.range == DiscoveryRange::Localhost {
-        builder = builder.with_only_networks([std::net::IpAddr::from([127, 0, 0, 1])]);
-    }
-    let participant = builder.build().map_err(ros_err)?;
+    let participant = crate::ros::dds::participant(env).map_err(NodeError::Setup)?;
     Context::from_domain_participant(participant).map_err(ros_err)
 }
 

@@ -285,13 +285,20 @@ impl MainLoop<'_> {
         let mut describe_s = servers.describe.receive_request_stream();
         let mut tick = tokio::time::interval(Duration::from_secs(1));
         let mut poll = tokio::time::interval(Duration::from_millis(20));
-        let (mut sigint, mut sigterm) = match (
+        // SIGTSTP (Ctrl-Z) is caught and refused, and a SIGCONT (the process was stopped, by
+        // SIGSTOP, a debugger or a suspend, and has run again) stops the node: see
+        // StopReason::Resumed.
+        let (mut sigint, mut sigterm, mut sigtstp, mut sigcont) = match (
             signal(SignalKind::interrupt()),
             signal(SignalKind::terminate()),
+            signal(SignalKind::from_raw(libc::SIGTSTP)),
+            signal(SignalKind::from_raw(libc::SIGCONT)),
         ) {
-            (Ok(a), Ok(b)) => (a, b),
+            (Ok(a), Ok(b), Ok(c), Ok(d)) => (a, b, c, d),
             _ => {
-                return StopReason::ModelError("cannot install the SIGINT/SIGTERM handlers".into())
+                return StopReason::ModelError(
+                    "cannot install the SIGINT/SIGTERM/SIGTSTP/SIGCONT handlers".into(),
+                )
             }
         };
         let mut last = (Instant::now(), 0u64);
@@ -407,6 +414,14 @@ impl MainLoop<'_> {
                 },
                 _ = sigint.recv() => return StopReason::Signal("SIGINT"),
                 _ = sigterm.recv() => return StopReason::Signal("SIGTERM"),
+                _ = sigtstp.recv() => {
+                    let m = "SIGTSTP (Ctrl-Z) refused: a stopped node loses its DDS event loop \
+                             (rustdds 0.15 ends it on the interrupted poll a stop causes); stop \
+                             it with Ctrl-C";
+                    eprintln!("gearbox_sim: {m}");
+                    ros2_client::rosout!(*self.logger, ros2_client::ros2::LogLevel::Warn, "{}", m);
+                },
+                _ = sigcont.recv() => return StopReason::Resumed,
             }
         }
     }
