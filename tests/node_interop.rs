@@ -1069,6 +1069,88 @@ fn ctrl_z_is_refused_and_a_stop_then_continue_stops_the_node_loudly() {
     finalised_bag(&rec, "SIGSTOP + SIGCONT");
 }
 
+/// `replay --loop` refuses Ctrl-Z (SIGTSTP: the process is not stopped, the replay goes on) and
+/// ends with exit 1 and an error naming it after a stop then continue (SIGSTOP, SIGCONT),
+/// which leaves rustdds without its event loop (before: Ctrl-Z stopped it, and after `fg` it
+/// replayed into a dead participant until SIGINT, exit 0).
+#[test]
+fn replay_refuses_ctrl_z_and_stops_loudly_after_a_stop_then_continue() {
+    let _one = serial();
+    let bag = Path::new(env!("CARGO_MANIFEST_DIR")).join("bags/reference/healthy");
+    let err = common::tmp("replay-stop-cont.err");
+    /// Kills the replay if the test ends early (a stopped one would outlive it).
+    struct Killed(Child);
+    impl Drop for Killed {
+        fn drop(&mut self) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+    let mut child = Command::new(node_bin())
+        .args([
+            "replay",
+            bag.to_str().unwrap(),
+            "--loop",
+            "--start-delay",
+            "0",
+        ])
+        .env("ROS_DOMAIN_ID", "153")
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(&err).unwrap())
+        .spawn()
+        .map(Killed)
+        .unwrap();
+    let pid = child.0.id().to_string();
+    let kill = |sig: &str| {
+        assert!(Command::new("kill")
+            .args([&format!("-{sig}"), &pid])
+            .status()
+            .unwrap()
+            .success())
+    };
+    // The process state from /proc (the field after the parenthesised name): T when stopped.
+    let state = || {
+        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap();
+        stat.rsplit(')')
+            .next()
+            .unwrap()
+            .trim()
+            .chars()
+            .next()
+            .unwrap()
+    };
+    std::thread::sleep(Duration::from_secs(2));
+    kill("TSTP");
+    std::thread::sleep(Duration::from_millis(500));
+    assert_ne!(state(), 'T', "Ctrl-Z stopped the replay");
+    assert!(
+        child.0.try_wait().unwrap().is_none(),
+        "the replay ended on Ctrl-Z"
+    );
+    kill("STOP");
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(state(), 'T');
+    kill("CONT");
+    let end = Instant::now() + Duration::from_secs(10);
+    let status = loop {
+        if let Some(s) = child.0.try_wait().unwrap() {
+            break s;
+        }
+        if Instant::now() > end {
+            panic!("the replay ran on after SIGCONT");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let log = std::fs::read_to_string(&err).unwrap();
+    assert_eq!(status.code(), Some(1), "{log}");
+    assert!(log.contains("SIGTSTP (Ctrl-Z) refused"), "{log}");
+    assert!(
+        log.contains("the process was stopped and continued"),
+        "{log}"
+    );
+}
+
 #[test]
 fn signals_finalise_the_recording_and_a_bad_record_dir_never_stops_the_node() {
     let Some(py) = peer_python() else { return };

@@ -46,7 +46,7 @@ pub fn run(args: &ReplayArgs, _ros: &RosArgs) -> Result<(), CliError> {
         )));
     }
     let env = ros_env(|k| std::env::var(k).ok()).map_err(CliError::Input)?;
-    let stop = stop_flag()?;
+    let (stop, resumed) = stop_flag()?;
     let options = ReplayOptions {
         rate: args.rate,
         repeat: args.repeat,
@@ -71,13 +71,46 @@ pub fn run(args: &ReplayArgs, _ros: &RosArgs) -> Result<(), CliError> {
             ""
         }
     );
+    if resumed.load(Ordering::Relaxed) {
+        return Err(CliError::Run(format!(
+            "the process was stopped and continued (SIGSTOP, a debugger or a suspend, then \
+             SIGCONT): the DDS library's event loop (rustdds 0.15) ends on the interrupted poll \
+             a stop causes, so the replay stopped after {total} messages. Start it again"
+        )));
+    }
     Ok(())
 }
 
-/// SIGINT / SIGTERM set the returned flag (the replay stops between messages); a second
+/// SIGINT / SIGTERM set the returned `stop` flag (the replay stops between messages); a second
 /// signal while it stops ends the process at once (exit status 128 + signal), as in `record`.
-fn stop_flag() -> Result<Arc<AtomicBool>, CliError> {
+/// A stop breaks the DDS participant (src/ros/dds.rs), so SIGTSTP (Ctrl-Z) is refused with a
+/// line on stderr, and a SIGCONT (after a stop that cannot be refused) sets `stop` and the
+/// second flag, `resumed`: the replay ends with an error.
+fn stop_flag() -> Result<(Arc<AtomicBool>, Arc<AtomicBool>), CliError> {
     let stop = Arc::new(AtomicBool::new(false));
+    let resumed = Arc::new(AtomicBool::new(false));
+    #[cfg(unix)]
+    {
+        let reg = || -> std::io::Result<()> {
+            const REFUSED: &[u8] =
+                b"gearbox-sim: SIGTSTP (Ctrl-Z) refused: a stopped replay loses \
+its DDS event loop (rustdds 0.15 ends it on the interrupted poll a stop causes); stop it with \
+Ctrl-C\n";
+            // SAFETY: the action calls only write(2), which is async-signal-safe, on a static
+            // buffer.
+            unsafe {
+                signal_hook::low_level::register(signal_hook::consts::SIGTSTP, || {
+                    libc::write(2, REFUSED.as_ptr().cast(), REFUSED.len());
+                })?;
+            }
+            signal_hook::flag::register(signal_hook::consts::SIGCONT, resumed.clone())?;
+            signal_hook::flag::register(signal_hook::consts::SIGCONT, stop.clone())?;
+            Ok(())
+        };
+        reg().map_err(|e| {
+            CliError::Run(format!("cannot install the SIGTSTP/SIGCONT handlers: {e}"))
+        })?;
+    }
     #[cfg(unix)]
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         let reg = || -> std::io::Result<()> {
@@ -90,5 +123,5 @@ fn stop_flag() -> Result<Arc<AtomicBool>, CliError> {
             CliError::Run(format!("cannot install the handler of signal {sig}: {e}"))
         })?;
     }
-    Ok(stop)
+    Ok((stop, resumed))
 }
