@@ -72,10 +72,8 @@ pub fn run(args: &ReplayArgs, _ros: &RosArgs) -> Result<(), CliError> {
         }
     );
     if resumed.load(Ordering::Relaxed) {
-        return Err(CliError::Run(format!(
-            "the process was stopped and continued (SIGSTOP, a debugger or a suspend, then \
-             SIGCONT): the DDS library's event loop (rustdds 0.15) ends on the interrupted poll \
-             a stop causes, so the replay stopped after {total} messages. Start it again"
+        return Err(CliError::Run(gearbox_sim::ros::dds::stopped_and_continued(
+            &format!("the replay stopped after {total} messages"),
         )));
     }
     Ok(())

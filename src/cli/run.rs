@@ -143,7 +143,7 @@ pub fn run(args: &RunArgs, ros: &RosArgs) -> Result<(), CliError> {
                             failed.push(format!("{ns}: the model stopped: {e}"))
                         }
                         StopReason::Resumed => {
-                            failed.push(format!("{ns}: {}", node::RESUMED_MESSAGE))
+                            failed.push(format!("{ns}: {}", node::resumed_message()))
                         }
                         _ => {}
                     }
@@ -209,7 +209,7 @@ pub fn run(args: &RunArgs, ros: &RosArgs) -> Result<(), CliError> {
     }
     match report.stop {
         StopReason::ModelError(e) => Err(CliError::Run(format!("the model stopped: {e}"))),
-        StopReason::Resumed => Err(CliError::Run(node::RESUMED_MESSAGE.to_string())),
+        StopReason::Resumed => Err(CliError::Run(node::resumed_message())),
         _ => Ok(()),
     }
 }

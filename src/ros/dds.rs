@@ -13,6 +13,16 @@ use rustdds::{DomainParticipant, DomainParticipantBuilder};
 
 use crate::ros::args::{DiscoveryRange, RosEnv};
 
+/// The error of a node or replay that was stopped and continued: `consequence` says what that
+/// cost (e.g. "the replay stopped after 40 messages").
+pub fn stopped_and_continued(consequence: &str) -> String {
+    format!(
+        "the process was stopped and continued (SIGSTOP, a debugger or a suspend, then \
+         SIGCONT): the DDS library's event loop (rustdds 0.15) ends on the interrupted poll a \
+         stop causes, so {consequence}. Start it again"
+    )
+}
+
 /// The signals the node and replay handle, blocked in the DDS threads.
 const HANDLED: [libc::c_int; 4] = [libc::SIGINT, libc::SIGTERM, libc::SIGTSTP, libc::SIGCONT];
 

@@ -88,7 +88,11 @@ pub enum StopReason {
 }
 
 /// What `StopReason::Resumed` tells the user.
-pub const RESUMED_MESSAGE: &str = "the process was stopped and continued (SIGSTOP, a debugger or a suspend, then SIGCONT): the DDS library's event loop (rustdds 0.15) ends on the interrupted poll a stop causes, so the node could no longer publish or answer; it stopped with its recordings finalised. Start it again";
+pub fn resumed_message() -> String {
+    crate::ros::dds::stopped_and_continued(
+        "the node could no longer publish or answer; it stopped with its recordings finalised",
+    )
+}
 
 /// What a run did.
 #[derive(Debug, Clone)]
