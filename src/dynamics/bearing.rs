@@ -81,14 +81,18 @@
 //! # Implementation (PERF-NOTES)
 //! Rollers are evaluated in the cage frame: the caller rotates each node's (x, y) by −θ_c once
 //! per evaluation; the roller angles 2π i / Z are then fixed tables of cos and sin. δ for all
-//! rollers of all bearings is written into one packed array, clamped with `max(δ, 0)`,
-//! raised to 10/9 in one branch-free pass (the arithmetic of [`pow_10_9`], its Newton steps in
-//! single precision, `pow_lanes_generic`), and reduced per bearing with four
-//! independent accumulators. Defects, if any, subtract their Δ from one lane each between the
+//! rollers of all bearings is written into one packed array, four lanes at a time from each
+//! bearing's first roller (tables padded with zeros to whole chunks of four, so no scalar
+//! remainder loop: with 15 and 17 rollers the vectoriser's loops ran mostly scalar), clamped
+//! with `max(δ, 0)`, raised to 10/9 in one branch-free pass (the arithmetic of [`pow_10_9`],
+//! its Newton steps in single precision, `pow_lanes_generic`), and reduced per bearing with
+//! four independent accumulators, one vector of four (written with AVX2 intrinsics on the
+//! fast path). Defects, if any, subtract their Δ from one lane each between the
 //! δ pass and the power (a loop over the defect list, empty for healthy bearings: the healthy
 //! path is the same arithmetic, bit for bit).
 
 use std::f64::consts::PI;
+use std::mem::MaybeUninit;
 
 /// One tapered roller bearing size (SI). Bearings 1, 2 (pinion shaft) share one size, 3, 4
 /// (wheel shaft) the other.
@@ -113,6 +117,9 @@ use crate::error::DynamicsError;
 
 /// Most rollers of the four bearings together (4 × the 32-roller limit of the parameters).
 pub const MAX_ROLLERS: usize = 128;
+
+/// Chunks of four lanes of the four bearings' tables (each bearing ≤ 32 rollers: ≤ 8 chunks).
+const MAX_CHUNKS: usize = MAX_ROLLERS / 4;
 
 /// Palmgren's constant for two line contacts in series, mm·N^-0.9·mm^0.8.
 const PALMGREN_TWO_CONTACTS: f64 = 2.0 * 3.84e-5;
@@ -459,6 +466,15 @@ pub struct BearingSet {
     pub bearings: [Bearing; 4],
     cos_t: [f64; MAX_ROLLERS],
     sin_t: [f64; MAX_ROLLERS],
+    /// Each bearing's roller tables in chunks of four lanes from its first roller, zero past
+    /// its last: cos θ_i, sin θ_i and 1 (the valid lanes), at chunks `chunk0[b]..chunk0[b+1]`.
+    chunk_cos: [[f64; 4]; MAX_CHUNKS],
+    chunk_sin: [[f64; 4]; MAX_CHUNKS],
+    chunk_one: [[f64; 4]; MAX_CHUNKS],
+    chunk0: [usize; 5],
+    /// Lanes of the kernel's buffer in use: the padded rollers, or the last bearing's last
+    /// chunk if that runs further.
+    lanes_end: usize,
     n_pad: usize,
     avx2_fma: bool,
     geometry: [DefectGeometry; 4],
@@ -499,10 +515,30 @@ impl BearingSet {
             brg
         });
         let n_pad = offset.div_ceil(BLOCK) * BLOCK;
+        let mut chunk_cos = [[0.0; 4]; MAX_CHUNKS];
+        let mut chunk_sin = [[0.0; 4]; MAX_CHUNKS];
+        let mut chunk_one = [[0.0; 4]; MAX_CHUNKS];
+        let mut chunk0 = [0; 5];
+        for (b, brg) in bearings.iter().enumerate() {
+            let n = brg.rollers.div_ceil(4);
+            chunk0[b + 1] = chunk0[b] + n;
+            for i in 0..brg.rollers {
+                let (c, l) = (chunk0[b] + i / 4, i % 4);
+                chunk_cos[c][l] = cos_t[brg.offset + i];
+                chunk_sin[c][l] = sin_t[brg.offset + i];
+                chunk_one[c][l] = 1.0;
+            }
+        }
         Self {
             bearings,
             cos_t,
             sin_t,
+            chunk_cos,
+            chunk_sin,
+            chunk_one,
+            chunk0,
+            lanes_end: (n_pad.min(MAX_ROLLERS))
+                .max(bearings[3].offset + 4 * (chunk0[4] - chunk0[3])),
             n_pad: n_pad.min(MAX_ROLLERS),
             avx2_fma: has_avx2_fma(),
             geometry: std::array::from_fn(|b| {
@@ -684,58 +720,120 @@ impl BearingSet {
         angles: &[[f64; 3]; 4],
         out: &mut [Force3; 4],
     ) {
-        // Zeroed scratch (padding lanes total..n_pad must be 0; the others are written
-        // below). The 1 KB memset costs a few ns per call: `bearing_forces_64_rollers`
-        // 136 → 140 ns, `rk4_step` 961 → 1021 ns (best of 5 medians, noisy shared machine).
-        let mut scratch = [0.0f64; MAX_ROLLERS];
-        let d = &mut scratch[..self.n_pad];
+        // Lanes 0..total hold the rollers, total..n_pad are zero padding for the power's
+        // blocks, and up to three more lanes take the last chunk's overrun (below): lanes
+        // 0..lanes_end in all, each written before it is read, so the buffer starts
+        // uninitialised (zeroing its 1 KB cost ≈ 3 % of the step).
+        let mut buf = [MaybeUninit::<f64>::uninit(); MAX_ROLLERS + 4];
+        // δ, four lanes at a time from each bearing's first roller. A bearing's last chunk
+        // runs past its rollers (those lanes get the finite za) into the next bearing's first
+        // lanes, which that bearing then writes: so the bearings go in order.
         for (b, brg) in self.bearings.iter().enumerate() {
             let [x, y, z] = cage[b];
             let (xc, yc) = (brg.cos_a * x, brg.cos_a * y);
             let za = brg.sin_a_signed * z - brg.clearance;
-            let r = brg.offset..brg.offset + brg.rollers;
-            for (di, (&c, &s)) in d[r.clone()]
-                .iter_mut()
-                .zip(self.cos_t[r.clone()].iter().zip(&self.sin_t[r]))
-            {
-                *di = xc * c + (yc * s + za);
+            for (k, c) in (self.chunk0[b]..self.chunk0[b + 1]).enumerate() {
+                let (cc, ss) = (&self.chunk_cos[c], &self.chunk_sin[c]);
+                let lane = brg.offset + 4 * k;
+                let v: &mut [MaybeUninit<f64>; 4] = (&mut buf[lane..lane + 4]).try_into().unwrap();
+                for l in 0..4 {
+                    v[l] = MaybeUninit::new(xc * cc[l] + (yc * ss[l] + za));
+                }
             }
         }
+        let total = self.bearings[3].offset + self.bearings[3].rollers;
+        buf[total..self.n_pad].fill(MaybeUninit::new(0.0));
+        // SAFETY: lanes 0..total were written by the δ pass, total..n_pad by the fill, and
+        // n_pad..lanes_end (if any) by the last bearing's last chunk; lanes_end ≤ the length.
+        let scratch: &mut [f64] = unsafe {
+            std::slice::from_raw_parts_mut(buf.as_mut_ptr().cast::<f64>(), self.lanes_end)
+        };
+        let d = &mut scratch[..self.n_pad];
         // Defects: one lane each (an empty loop for healthy bearings).
         for t in self.defects[..self.n_defects].iter().flatten() {
             let (lane, drop) = t.lane_drop(&angles[t.defect.bearing]);
             d[lane] -= drop;
         }
-        // Padding lanes stay 0 (never read by the reductions).
         pow_lanes_generic::<F>(d);
-        let p = &*d;
-        for (b, brg) in self.bearings.iter().enumerate() {
-            let r = brg.offset..brg.offset + brg.rollers;
-            let (pp, cc, ss) = (&p[r.clone()], &self.cos_t[r.clone()], &self.sin_t[r]);
-            let mut ax = [0.0; 4];
-            let mut ay = [0.0; 4];
-            let mut az = [0.0; 4];
-            let n4 = pp.len() / 4 * 4;
-            for j in (0..n4).step_by(4) {
-                for l in 0..4 {
-                    ax[l] += pp[j + l] * cc[j + l];
-                    ay[l] += pp[j + l] * ss[j + l];
-                    az[l] += pp[j + l];
-                }
-            }
-            for j in n4..pp.len() {
-                ax[0] += pp[j] * cc[j];
-                ay[0] += pp[j] * ss[j];
-                az[0] += pp[j];
-            }
-            let sx = (ax[0] + ax[1]) + (ax[2] + ax[3]);
-            let sy = (ay[0] + ay[1]) + (ay[2] + ay[3]);
-            let sz = (az[0] + az[1]) + (az[2] + az[3]);
-            out[b] = [
+        let mut sums = [[0.0; 3]; 4];
+        #[cfg(target_arch = "x86_64")]
+        if F {
+            // SAFETY: F (FMA in use) is only set inside `forces_avx2_fma`, on a CPU with AVX2
+            // and FMA.
+            unsafe { self.sums_avx2_fma(scratch, &mut sums) };
+        } else {
+            self.sums_generic::<F>(scratch, &mut sums);
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        self.sums_generic::<F>(scratch, &mut sums);
+        for ((o, brg), [sx, sy, sz]) in out.iter_mut().zip(&self.bearings).zip(sums) {
+            *o = [
                 -brg.k * brg.cos_a * sx,
                 -brg.k * brg.cos_a * sy,
                 -brg.k * brg.sin_a_signed * sz + brg.preload_axial,
             ];
+        }
+    }
+
+    /// Per bearing, Σ Q_i/K cos θ_i, Σ Q_i/K sin θ_i and Σ Q_i/K over its rollers' lanes of
+    /// `p`: four accumulators (lane l sums rollers l, l + 4, …), added as (0 + 1) + (2 + 3);
+    /// the zero table entries past a bearing's last roller drop the next bearing's lanes (any
+    /// finite value: 0 · p = 0).
+    #[inline(always)]
+    fn sums_generic<const F: bool>(&self, p: &[f64], sums: &mut [[f64; 3]; 4]) {
+        for (b, brg) in self.bearings.iter().enumerate() {
+            let mut ax = [0.0; 4];
+            let mut ay = [0.0; 4];
+            let mut az = [0.0; 4];
+            for (k, c) in (self.chunk0[b]..self.chunk0[b + 1]).enumerate() {
+                let (cc, ss, oo) = (&self.chunk_cos[c], &self.chunk_sin[c], &self.chunk_one[c]);
+                let lane = brg.offset + 4 * k;
+                let q: &[f64; 4] = (&p[lane..lane + 4]).try_into().unwrap();
+                for l in 0..4 {
+                    ax[l] = fma::<F>(q[l], cc[l], ax[l]);
+                    ay[l] = fma::<F>(q[l], ss[l], ay[l]);
+                    az[l] = fma::<F>(q[l], oo[l], az[l]);
+                }
+            }
+            let h = |a: [f64; 4]| (a[0] + a[1]) + (a[2] + a[3]);
+            sums[b] = [h(ax), h(ay), h(az)];
+        }
+    }
+
+    /// [`Self::sums_generic`] with FMA in AVX2 registers, the same arithmetic in the same
+    /// order (bit for bit; test `the_avx2_sums_are_the_generic_sums`). Written with intrinsics
+    /// because the vectoriser paired the cos and sin sums of one lane instead of four lanes of
+    /// one sum (two-wide, with shuffles).
+    ///
+    /// # Safety
+    /// Only on a CPU with AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn sums_avx2_fma(&self, p: &[f64], sums: &mut [[f64; 3]; 4]) {
+        use std::arch::x86_64::*;
+        for (b, brg) in self.bearings.iter().enumerate() {
+            let mut ax = _mm256_setzero_pd();
+            let mut ay = _mm256_setzero_pd();
+            let mut az = _mm256_setzero_pd();
+            let (c0, c1) = (self.chunk0[b], self.chunk0[b + 1]);
+            assert!(c1 <= MAX_CHUNKS && brg.offset + 4 * (c1 - c0) <= p.len());
+            for (k, c) in (c0..c1).enumerate() {
+                // SAFETY: c < MAX_CHUNKS and lane + 4 ≤ p.len() (asserted above);
+                // unaligned loads of four f64.
+                unsafe {
+                    let q = _mm256_loadu_pd(p.as_ptr().add(brg.offset + 4 * k));
+                    ax = _mm256_fmadd_pd(q, _mm256_loadu_pd(self.chunk_cos[c].as_ptr()), ax);
+                    ay = _mm256_fmadd_pd(q, _mm256_loadu_pd(self.chunk_sin[c].as_ptr()), ay);
+                    az = _mm256_fmadd_pd(q, _mm256_loadu_pd(self.chunk_one[c].as_ptr()), az);
+                }
+            }
+            let h = |a: __m256d| {
+                let mut v = [0.0; 4];
+                // SAFETY: v holds four f64.
+                unsafe { _mm256_storeu_pd(v.as_mut_ptr(), a) };
+                (v[0] + v[1]) + (v[2] + v[3])
+            };
+            sums[b] = [h(ax), h(ay), h(az)];
         }
     }
 
@@ -1080,8 +1178,11 @@ mod tests {
     }
 
     #[test]
-    fn healthy_and_unhit_bearings_are_bit_for_bit_the_old_kernel() {
-        // Reference: the kernel before defects (forces_baseline), compared with to_bits.
+    fn healthy_and_unhit_bearings_are_bit_for_bit_the_healthy_kernel() {
+        // Reference: the healthy set's own kernel, compared with to_bits (a defect that is
+        // absent or under no roller changes no bit), and the kernel before defects
+        // (forces_baseline, which sums each bearing's rollers in another order) within
+        // rounding: 1e-14 of the largest component.
         let p = crate::dynamics::fixtures::gearbox_params();
         let healthy = BearingSet::new(&p.dynamics.bearings);
         // Zero-size defects are absent; so is everything on a set built without any.
@@ -1102,12 +1203,19 @@ mod tests {
             .unwrap();
         let mut rng = Uniform(7);
         let mut out = [[0.0; 3]; 4];
+        let mut worst: f64 = 0.0;
         for _ in 0..2000 {
             let cage = rng.disp();
-            let base = bits(&baseline(&healthy, &cage));
+            let old = baseline(&healthy, &cage);
             let angles = std::array::from_fn(|_| std::array::from_fn(|_| 10.0 * rng.next()));
             healthy.forces(&cage, &angles, &mut out);
-            assert_eq!(bits(&out), base);
+            let base = bits(&out);
+            for (f, g) in out.iter().zip(&old) {
+                let scale = g.iter().map(|v| v.abs()).fold(1.0, f64::max);
+                for k in 0..3 {
+                    worst = worst.max((f[k] - g[k]).abs() / scale);
+                }
+            }
             zero.forces(&cage, &angles, &mut out);
             assert_eq!(bits(&out), base);
             between.forces(&cage, &[[0.0; 3]; 4], &mut out);
@@ -1123,6 +1231,48 @@ mod tests {
             let now = bits(&out);
             for b in [0, 2, 3] {
                 assert_eq!(now[b], base[b]);
+            }
+        }
+        assert!(
+            worst < 1e-14,
+            "against the kernel before defects: {worst:e}"
+        );
+    }
+
+    #[test]
+    fn the_avx2_sums_are_the_generic_sums() {
+        // Reference: sums_generic with fused multiply–adds (mul_add is correctly rounded with
+        // or without the instruction), compared with to_bits over random lanes, for the
+        // default sizes (15 and 17 rollers) and others whose last chunk is full or one lane.
+        let mut rng = Uniform(11);
+        let base = fixtures::bearings();
+        for (z0, z1) in [(15, 17), (16, 20), (13, 21), (32, 32)] {
+            let mut sizes = base;
+            sizes[0].rollers = z0;
+            sizes[1].rollers = z1;
+            let set = BearingSet::new(&sizes);
+            #[cfg(target_arch = "x86_64")]
+            if set.avx2_fma {
+                for _ in 0..200 {
+                    let p: [f64; MAX_ROLLERS + 4] = std::array::from_fn(|_| rng.next() - 0.2);
+                    let (mut a, mut b) = ([[0.0; 3]; 4], [[0.0; 3]; 4]);
+                    set.sums_generic::<true>(&p, &mut a);
+                    unsafe { set.sums_avx2_fma(&p, &mut b) };
+                    assert_eq!(
+                        a.map(|v| v.map(f64::to_bits)),
+                        b.map(|v| v.map(f64::to_bits))
+                    );
+                }
+            }
+            // And both are the plain sums over each bearing's rollers.
+            let p: [f64; MAX_ROLLERS + 4] = std::array::from_fn(|_| rng.next());
+            let mut a = [[0.0; 3]; 4];
+            set.sums_generic::<true>(&p, &mut a);
+            for (b, brg) in set.bearings.iter().enumerate() {
+                let r = brg.offset..brg.offset + brg.rollers;
+                let sx: f64 = r.clone().map(|i| p[i] * set.cos_t[i]).sum();
+                let sz: f64 = r.clone().map(|i| p[i]).sum();
+                assert!((a[b][0] - sx).abs() < 1e-13 && (a[b][2] - sz).abs() < 1e-13);
             }
         }
     }
