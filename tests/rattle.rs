@@ -103,8 +103,14 @@ fn the_contact_gated_mesh_damper_differs_only_inside_the_backlash() {
 /// preset (which sets `mesh_damping_model: ungated`) at 0.5 N·m and 6220 r/min gives the
 /// summary the binary of commit efb039b gave with the same parameters (recorded 2026-12-16:
 /// `simulate --params-file params/study.yaml --set load_torque_nm=0.5 --set speed_rpm=6220
-/// --duration 0.1 --no-bag --no-lyapunov`). With the damper gated on contact the mesh force of
-/// a separation is zero instead of the ungated damper's pull (−78 N there), so with no back
+/// --duration 0.1 --no-bag --no-lyapunov`: peak to peak 7.239529355352825e-6 m, mean force
+/// 21.8688088643518 N, least force −78.14728306872661 N, separated 0.8802083333333334), and
+/// so did every binary up to 867b884. The values below were re-recorded 2026-12-17 at 76a6dda,
+/// when the bearing kernel began to sum each bearing's last chunk of rollers in its own
+/// accumulators (issue 12): a rounding-level change of the roller forces, which this chaotic
+/// rattle amplifies over 0.1 s into a 2 % different peak to peak (the binary of 867b884 still
+/// gives the values above). The test holds the trajectory exactly from that commit on. With the damper gated on contact the mesh force of
+/// a separation is zero instead of the ungated damper's pull (−77 N there), so with no back
 /// flank contact it never goes below zero (an engaged flank pushes, never pulls).
 #[test]
 fn the_ungated_damper_reproduces_the_earlier_trajectories_exactly() {
@@ -134,16 +140,16 @@ fn the_ungated_damper_reproduces_the_earlier_trajectories_exactly() {
     let s = summary(&[]);
     assert_eq!(
         s["peak_to_peak_displacement_m"].as_f64(),
-        Some(7.239529355352825e-06)
+        Some(7.385995144150164e-06)
     );
-    assert_eq!(s["mean_mesh_force_n"].as_f64(), Some(21.8688088643518));
+    assert_eq!(s["mean_mesh_force_n"].as_f64(), Some(21.793487602490845));
     assert_eq!(
         s["contact"]["min_force_n"].as_f64(),
-        Some(-78.14728306872661)
+        Some(-77.20979072693356)
     );
     assert_eq!(
         s["contact"]["separated_share"].as_f64(),
-        Some(0.8802083333333334)
+        Some(0.8833333333333333)
     );
     let g = summary(&["--set", "mesh_damping_model=contact"]);
     eprintln!("gated: {}", g["contact"]);
