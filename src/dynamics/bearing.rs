@@ -827,13 +827,16 @@ impl BearingSet {
                     az = _mm256_fmadd_pd(q, _mm256_loadu_pd(self.chunk_one[c].as_ptr()), az);
                 }
             }
-            let h = |a: __m256d| {
-                let mut v = [0.0; 4];
-                // SAFETY: v holds four f64.
-                unsafe { _mm256_storeu_pd(v.as_mut_ptr(), a) };
-                (v[0] + v[1]) + (v[2] + v[3])
-            };
-            sums[b] = [h(ax), h(ay), h(az)];
+            // (a0 + a1) + (a2 + a3) of the three in registers: hadd gives [x0+x1, y0+y1,
+            // x2+x3, y2+y3] (and z's with zeros), the halves then add in the same order.
+            let xy = _mm256_hadd_pd(ax, ay);
+            let zz = _mm256_hadd_pd(az, _mm256_setzero_pd());
+            let xy = _mm_add_pd(_mm256_castpd256_pd128(xy), _mm256_extractf128_pd::<1>(xy));
+            let zz = _mm_add_pd(_mm256_castpd256_pd128(zz), _mm256_extractf128_pd::<1>(zz));
+            let mut v = [0.0; 2];
+            // SAFETY: v holds two f64.
+            unsafe { _mm_storeu_pd(v.as_mut_ptr(), xy) };
+            sums[b] = [v[0], v[1], _mm_cvtsd_f64(zz)];
         }
     }
 
