@@ -7,8 +7,11 @@
 # For N = 1, 2, … it writes a fleet of N default instances (/gb1 … /gbN), runs it for
 # DURATION_S of simulated time at real time (the release binary, loopback only, ROS domain
 # 201) and prints, per N: the deadline misses and dropped blocks summed over the instances, the
-# least lead of a block over its deadline, the p99 publish lateness, and the process's CPU
-# (user + system ÷ wall, in cores). It stops after the first N that misses a deadline.
+# least lead of a block over its deadline, the p99 publish lateness, the process's CPU
+# (user + system ÷ wall, in cores) and the instances' least compute factor
+# (`compute_realtime_factor`: simulated time per second of the simulation thread's block
+# computing, wall clock, so it falls as the instances wait for the cores). It stops after the
+# first N that misses a deadline.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 duration=${1:-60}
@@ -18,7 +21,7 @@ bin="$PWD/target/release/gearbox-sim"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs); load before: $(cut -d' ' -f1-3 /proc/loadavg)"
-printf '%3s %8s %8s %12s %14s %10s\n' N misses dropped "least lead" "p99 lateness" "CPU cores"
+printf '%3s %8s %8s %12s %14s %10s %14s\n' N misses dropped "least lead" "p99 lateness" "CPU cores" "least compute"
 best=0
 for n in $(seq 1 "$max_n"); do
   {
@@ -41,11 +44,12 @@ u, s, e = map(float, open(sys.argv[2]).read().split()[-3:])
 inst = r["instances"]
 lead = min(i["min_block_lead_s"] for i in inst)
 p99 = max(i["publish_lateness_p99_s"] for i in inst)
-print(r["deadline_misses"], r["dropped_blocks"], f"{lead * 1e3:.1f} ms", f"{p99 * 1e3:.2f} ms", f"{(u + s) / e:.2f}")
+compute = min(i["compute_realtime_factor"] for i in inst)
+print(r["deadline_misses"], r["dropped_blocks"], f"{lead * 1e3:.1f} ms", f"{p99 * 1e3:.2f} ms", f"{(u + s) / e:.2f}", f"{compute:.2f}")
 EOF
 )
-  read -r misses dropped lead lead_u p99 p99_u cpu <<< "$line"
-  printf '%3s %8s %8s %12s %14s %10s\n' "$n" "$misses" "$dropped" "$lead $lead_u" "$p99 $p99_u" "$cpu"
+  read -r misses dropped lead lead_u p99 p99_u cpu compute <<< "$line"
+  printf '%3s %8s %8s %12s %14s %10s %14s\n' "$n" "$misses" "$dropped" "$lead $lead_u" "$p99 $p99_u" "$cpu" "$compute"
   if [ "$misses" != "0" ] || [ "$dropped" != "0" ]; then break; fi
   best=$n
 done

@@ -8,6 +8,8 @@
 # - the node's compute factor at the defaults, recorder off and on: `gearbox-sim run --set
 #   realtime_factor=0 --duration NODE_DURATION_S`, simulated_s / wall_s of --report-json, RUNS
 #   runs each, alternately (median, and every run);
+# - for comparison, the simulation thread's own compute factor (`compute_realtime_factor` of
+#   --report-json) in one run paced at real time (the defaults), NODE_DURATION_S long;
 # - the model real-time factor of `simulate --no-bag --no-lyapunov --duration 3`
 #   (`realtime_factor` in summary.json), RUNS runs (median, and every run).
 #
@@ -51,6 +53,8 @@ for i in $(seq 1 "$runs"); do
     rm -rf "$work/bags"
   done
 done
+(cd "$work" && "$bin" run --duration "$node_s" --report-json "$work/node-paced.json" \
+  > "$work/node.log" 2>&1) || { cat "$work/node.log"; exit 1; }
 for i in $(seq 1 "$runs"); do
   "$bin" simulate --no-bag --no-lyapunov --duration 3 --out "$work/sim-$i" > "$work/sim.log" 2>&1 \
     || { cat "$work/sim.log"; exit 1; }
@@ -70,6 +74,9 @@ for rec, label in (("false", "recorder off"), ("true", "recorder on")):
         factors.append(r["simulated_s"] / r["wall_s"])
         misses += r.get("deadline_misses", 0)
     show(f"node compute factor, {label} ({misses} deadline misses)", factors, 5)
+r = json.load(open(f"{work}/node-paced.json"))
+print(f"simulation thread's compute factor paced at real time: {r['compute_realtime_factor']:.2f} "
+      f"(unpaced runs above: simulated_s / wall_s; {r['deadline_misses']} deadline misses)")
 rtf = [json.load(open(f"{work}/sim-{i}/summary.json"))["realtime_factor"] for i in range(1, runs + 1)]
 show("simulate --no-bag --no-lyapunov model RTF", rtf, 8)
 EOF

@@ -228,6 +228,13 @@ fn simulate_analyze_and_the_node_run_on_the_spur_preset() {
     assert_eq!(r["blocks_published"], 50, "{r}");
     assert_eq!(r["dropped_blocks"], 0, "{r}");
     assert_eq!(r["model_error"], serde_json::Value::Null, "{r}");
+    // The simulation thread's computing time: inside the run's wall time, and the compute
+    // factor is the 50 blocks' 0.5 s of simulated time per second of it.
+    let compute = r["compute_s"].as_f64().unwrap_or(-1.0);
+    let wall = r["wall_s"].as_f64().unwrap_or(0.0);
+    assert!(compute > 0.0 && compute < wall, "{r}");
+    let factor = r["compute_realtime_factor"].as_f64().unwrap_or(0.0);
+    assert!((factor * compute - 0.5).abs() < 1e-6, "{r}");
 }
 
 #[test]

@@ -217,7 +217,7 @@ pub fn run(args: &RunArgs, ros: &RosArgs) -> Result<(), CliError> {
 /// One line on how a run ended: why, blocks, time, misses, lateness, bags.
 fn summary(report: &node::RunReport) -> String {
     format!(
-        "stopped ({}): {} blocks, {:.3} s simulated in {:.3} s, {} deadline misses, {} dropped, publish lateness p99 {:.3} ms (max {:.3} ms){}",
+        "stopped ({}): {} blocks, {:.3} s simulated in {:.3} s (compute factor {:.2}), {} deadline misses, {} dropped, publish lateness p99 {:.3} ms (max {:.3} ms){}",
         match &report.stop {
             StopReason::Duration => "duration reached".to_string(),
             StopReason::Signal(s) => s.to_string(),
@@ -228,6 +228,7 @@ fn summary(report: &node::RunReport) -> String {
         report.blocks_published,
         report.simulated_s,
         report.wall_s,
+        report.compute_realtime_factor,
         report.deadline_misses,
         report.dropped_blocks,
         report.publish_lateness_p99_s * 1e3,
@@ -269,6 +270,8 @@ fn report_json(report: &node::RunReport) -> serde_json::Value {
         "max_block_compute_s": report.max_block_compute_s,
         "max_block_publish_s": report.max_block_publish_s,
         "min_block_lead_s": report.min_block_lead_s,
+        "compute_s": report.compute_s,
+        "compute_realtime_factor": report.compute_realtime_factor,
         "refused_requests": report.refused_requests,
         "indicators_published": report.indicators_published,
         "indicator_dropped_blocks": report.indicator_dropped_blocks,

@@ -42,8 +42,6 @@ pub(super) fn diagnostic_array(
     end_of_life: Option<&str>,
 ) -> DiagnosticArray {
     let published = stats.sim_published_ns.load(Ordering::Relaxed);
-    let compute = stats.compute_ns.load(Ordering::Relaxed) as f64 * 1e-9;
-    let computed = stats.sim_computed_ns.load(Ordering::Relaxed) as f64 * 1e-9;
     let misses = stats.deadline_misses.load(Ordering::Relaxed);
     let dropped = stats.dropped_blocks.load(Ordering::Relaxed);
     let model_error = stats.model_error.get();
@@ -85,14 +83,7 @@ pub(super) fn diagnostic_array(
                 kv("realtime_factor_measured", format!("{measured:.4}")),
                 kv(
                     "compute_realtime_factor",
-                    format!(
-                        "{:.3}",
-                        if compute > 0.0 {
-                            computed / compute
-                        } else {
-                            0.0
-                        }
-                    ),
+                    format!("{:.3}", stats.compute_realtime_factor()),
                 ),
                 kv(
                     "blocks_published",
@@ -179,6 +170,8 @@ impl RunReport {
                 i64::MAX => 0.0,
                 l => l as f64 * 1e-9,
             },
+            compute_s: stats.compute_ns.load(Ordering::Relaxed) as f64 * 1e-9,
+            compute_realtime_factor: stats.compute_realtime_factor(),
             refused_requests: stats.refused_requests.load(Ordering::Relaxed),
             indicators_published: stats.indicators_published.load(Ordering::Relaxed),
             indicator_dropped_blocks: stats.indicator_dropped_blocks.load(Ordering::Relaxed),

@@ -115,6 +115,11 @@ pub struct RunReport {
     pub max_block_compute_s: f64,
     pub max_block_publish_s: f64,
     pub min_block_lead_s: f64,
+    /// The simulation thread's time computing blocks (wall-clock time inside the telemetry's
+    /// block, summed), s; the simulated time computed per second of it is the compute
+    /// real-time factor (`/diagnostics`' `compute_realtime_factor`).
+    pub compute_s: f64,
+    pub compute_realtime_factor: f64,
     /// Parameter-service requests that could not be decoded (malformed, truncated, the wrong
     /// type), dropped unanswered.
     pub refused_requests: u64,

@@ -100,8 +100,11 @@ pub(super) struct Stats {
     pub(super) sim_published_ns: AtomicU64,
     /// Wall time the simulation thread spent computing, ns.
     pub(super) compute_ns: AtomicU64,
-    /// Simulated time computed, ns.
+    /// Simulated time computed, ns (the simulation's clock at the last block's end).
     pub(super) sim_computed_ns: AtomicU64,
+    /// Simulated time computed by this run, ns (the blocks' durations summed: from 0 also
+    /// when the run resumed a state).
+    pub(super) sim_span_ns: AtomicU64,
     /// Mesh-table swaps done.
     pub(super) table_swaps: AtomicU64,
     /// Longest compute of one block, publish of one block, ns; least lead of a block's
@@ -135,6 +138,7 @@ impl Stats {
             sim_published_ns: zero(),
             compute_ns: zero(),
             sim_computed_ns: zero(),
+            sim_span_ns: zero(),
             table_swaps: zero(),
             max_compute_ns: zero(),
             max_publish_ns: zero(),
@@ -145,6 +149,16 @@ impl Stats {
             model_error: OnceLock::new(),
             refused_requests: zero(),
         }
+    }
+
+    /// Simulated seconds computed per second the simulation thread spent computing them (0
+    /// before the first block): its headroom over real time on its core.
+    pub(super) fn compute_realtime_factor(&self) -> f64 {
+        let compute = self.compute_ns.load(Ordering::Relaxed);
+        if compute == 0 {
+            return 0.0;
+        }
+        self.sim_span_ns.load(Ordering::Relaxed) as f64 / compute as f64
     }
 
     /// The lateness histogram now.
@@ -335,6 +349,9 @@ pub(super) fn sim_loop(
         stats
             .sim_computed_ns
             .store((sim_end * 1e9) as u64, Ordering::Relaxed);
+        stats
+            .sim_span_ns
+            .fetch_add((block_duration * 1e9).round() as u64, Ordering::Relaxed);
         if blocks
             .send(Block {
                 index,
