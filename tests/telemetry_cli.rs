@@ -10,8 +10,9 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use common::{run, tmp};
+use gearbox_sim::bag::cdr;
 use gearbox_sim::bag::{BagOptions, BagReader, BagWriter};
-use gearbox_sim::msgs::AccelerationBlock;
+use gearbox_sim::msgs::{AccelerationBlock, TachoPulses, Time};
 use serde_json::Value;
 
 const FS: f64 = 51_200.0;
@@ -318,4 +319,76 @@ fn analyze_refuses_bad_input_with_one_line() {
         bag,
         "after --skip",
     );
+}
+
+#[test]
+fn analyze_says_when_the_speed_changed_over_the_bag() {
+    // The simulated bag runs at a steady 5818 r/min: no note. The same bag with its tachometer
+    // pulses moved to t' = t₀ + u − k u² (u = t − t₀, k = 0.05 /s: the shaft speed rising by
+    // 1/(1 − 2ku), ≈ 2 % over the 0.2 s) must say the speed changed, in r/min.
+    let (_, bag, _) = simulated();
+    let base = analyze_json(bag, &[]);
+    let notes = |r: &Value| -> Vec<String> {
+        r["notes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|n| n.as_str().unwrap().to_string())
+            .collect()
+    };
+    assert!(
+        !notes(&base).iter().any(|n| n.contains("speed varied")),
+        "{:?}",
+        notes(&base)
+    );
+    let ramp = tmp("analyze-speed-ramp");
+    let _ = std::fs::remove_dir_all(&ramp);
+    let t0 = BagReader::open(bag)
+        .unwrap()
+        .filter_map(|m| m.ok())
+        .filter(|m| m.topic.type_name == "gearbox_msgs/msg/TachoPulses")
+        .filter_map(|m| cdr::decode::<TachoPulses>(&m.data).ok())
+        .flat_map(|p| p.pulse_times.into_iter().map(|t| t.as_nanos()))
+        .min()
+        .expect("the bag has pulses") as f64
+        * 1e-9;
+    let mut w = BagWriter::create(&ramp, BagOptions::default()).unwrap();
+    let mut ids = BTreeMap::new();
+    for m in BagReader::open(bag).unwrap() {
+        let m = m.unwrap();
+        let t = &m.topic;
+        let id = *ids.entry(t.name.clone()).or_insert_with(|| {
+            w.add_topic_raw(&t.name, &t.type_name, &t.schema_text, &t.qos_yaml)
+                .unwrap()
+        });
+        let data = if t.type_name == "gearbox_msgs/msg/TachoPulses" {
+            let mut p: TachoPulses = cdr::decode(&m.data).unwrap();
+            for pt in &mut p.pulse_times {
+                let u = pt.as_nanos() as f64 * 1e-9 - t0;
+                *pt = Time::from_nanos(((t0 + u - 0.05 * u * u) * 1e9).round() as u64);
+            }
+            cdr::encode(&p).unwrap()
+        } else {
+            m.data.clone()
+        };
+        w.write_cdr(id, m.log_time_ns, m.publish_time_ns, &data)
+            .unwrap();
+    }
+    w.finish().unwrap();
+    let r = analyze_json(&ramp, &[]);
+    let said: Vec<String> = notes(&r)
+        .into_iter()
+        .filter(|n| n.contains("pinion speed varied"))
+        .collect();
+    assert_eq!(said.len(), 1, "{:?}", notes(&r));
+    // The first and the last whole revolution: about 5818 r/min and 1/(1 − 2k · 0.195) ≈ 1.019
+    // times that (the last revolution centred ≈ 5 ms before the end).
+    let rpm: Vec<f64> = said[0]
+        .split(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .filter_map(|w| w.parse::<f64>().ok())
+        .filter(|v| *v > 1000.0)
+        .collect();
+    assert!(rpm.len() >= 2, "{}", said[0]);
+    assert!((rpm[0] - 5818.0).abs() < 15.0, "{}", said[0]);
+    assert!((rpm[1] / rpm[0] - 1.0 - 0.019).abs() < 0.003, "{}", said[0]);
 }

@@ -37,6 +37,29 @@ pub fn shaft_frequency_from_pulses(pulse_times: &[f64], pulses_per_rev: u32) -> 
     Some((pulse_times.len() - 1) as f64 / pulses_per_rev as f64 / span)
 }
 
+/// The slowest and the fastest whole revolution, rev/s, from tachometer pulse times (s,
+/// ascending) at `pulses_per_rev` pulses per revolution: each revolution's speed from the pulse
+/// that starts it to the one that ends it. `None` with less than one whole revolution.
+/// A spread of more than a few per mille smears the spectrum's lines (the analysis takes one
+/// speed for the record); the time-synchronous average resamples each revolution and does not
+/// need a steady speed.
+pub fn revolution_speed_range(pulse_times: &[f64], pulses_per_rev: u32) -> Option<(f64, f64)> {
+    let step = pulses_per_rev as usize;
+    if step == 0 || pulse_times.len() <= step {
+        return None;
+    }
+    let mut range: Option<(f64, f64)> = None;
+    for (a, b) in pulse_times.iter().zip(&pulse_times[step..]) {
+        let dt = b - a;
+        if !(dt.is_finite() && dt > 0.0) {
+            continue;
+        }
+        let f = 1.0 / dt;
+        range = Some(range.map_or((f, f), |(lo, hi)| (lo.min(f), hi.max(f))));
+    }
+    range
+}
+
 /// One shaft as the report sees it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ShaftInput<'a> {
@@ -371,6 +394,36 @@ pub fn condition_report_with(
 mod tests {
     use super::*;
     use std::f64::consts::PI;
+
+    #[test]
+    fn revolution_speeds_of_a_ramp() {
+        // Reference: a shaft accelerating uniformly from 20 to 30 rev/s over 1 s, θ(t) =
+        // 20 t + 5 t² revolutions; pulse k (4 per revolution) at θ = k/4, so t_k solves
+        // 5 t² + 20 t − k/4 = 0. Each revolution's speed is one over its duration: between the
+        // speeds at its start and its end, the first near 20 and the last near 30 rev/s.
+        let t: Vec<f64> = (0..=100)
+            .map(|k| (-20.0 + (400.0 + 5.0 * k as f64).sqrt()) / 10.0)
+            .collect();
+        let (lo, hi) = revolution_speed_range(&t, 4).unwrap();
+        // First revolution: t from 0 to (−20 + √420)/10, 1 rev over it.
+        let first = 1.0 / ((-20.0 + 420f64.sqrt()) / 10.0);
+        let last_dt = t[100] - t[96];
+        assert!((lo - first).abs() < 1e-9, "{lo} vs {first}");
+        assert!((hi - 1.0 / last_dt).abs() < 1e-9, "{hi}");
+        assert!(
+            lo > 20.0 && lo < 20.3 && hi > 29.7 && hi <= 30.0,
+            "{lo} {hi}"
+        );
+        // A steady shaft: no spread; too few pulses: none.
+        let steady: Vec<f64> = (0..41).map(|k| 0.01 + k as f64 / 100.0).collect();
+        let (lo, hi) = revolution_speed_range(&steady, 4).unwrap();
+        assert!(
+            (lo - 25.0).abs() < 1e-9 && (hi - 25.0).abs() < 1e-9,
+            "{lo} {hi}"
+        );
+        assert_eq!(revolution_speed_range(&steady[..4], 4), None);
+        assert_eq!(revolution_speed_range(&steady, 0), None);
+    }
 
     #[test]
     fn speed_from_pulses() {

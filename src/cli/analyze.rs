@@ -19,7 +19,8 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use gearbox_sim::analysis::condition::{
-    condition_report_with, shaft_frequency_from_pulses, ConditionReport, ShaftInput,
+    condition_report_with, revolution_speed_range, shaft_frequency_from_pulses, ConditionReport,
+    ShaftInput,
 };
 use gearbox_sim::bag::{BagError, BagMessage, BagReader};
 use gearbox_sim::diagnosis::condition_options;
@@ -124,6 +125,12 @@ pub struct Report {
 }
 
 const MCAP_MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
+
+/// Spread of the whole revolutions' speeds, (fastest − slowest) / mean, above which `analyze`
+/// notes that the speed was not steady: 0.1 % moves the 8th mesh harmonic at 5818 r/min by
+/// 19 Hz, several bins of a 1 s record. (A steady bag's pulses, stamped to the ns, spread by
+/// ~1e-7.)
+const SPEED_SPREAD_NOTE: f64 = 1e-3;
 
 fn input(path: &Path, what: impl std::fmt::Display) -> CliError {
     CliError::Input(format!("{}: {what}", path.display()))
@@ -344,12 +351,13 @@ pub fn report(path: &Path, params: &Params, options: &ReportOptions) -> Result<R
         let step = t.pulses_per_rev.max(1) as usize;
         v.iter().step_by(step).map(|&ns| ns as f64 * 1e-9).collect()
     };
-    let speed_of = |t: &Tacho| -> Option<f64> {
+    let pulses_of = |t: &Tacho| -> Vec<f64> {
         let mut v: Vec<f64> = t.pulses_ns.iter().map(|&ns| ns as f64 * 1e-9).collect();
         v.sort_by(f64::total_cmp);
         v.dedup();
-        shaft_frequency_from_pulses(&v, t.pulses_per_rev)
+        v
     };
+    let speed_of = |t: &Tacho| shaft_frequency_from_pulses(&pulses_of(t), t.pulses_per_rev);
     let ratio = z1 as f64 / z2 as f64;
     let pinion = tachos
         .get("pinion")
@@ -390,6 +398,31 @@ pub fn report(path: &Path, params: &Params, options: &ReportOptions) -> Result<R
             (None, None)
         }
     };
+    // One speed is taken for the record: say so when it was not steady.
+    if let Some((shaft, t)) = pinion
+        .map(|(t, _)| ("pinion", t))
+        .or(wheel.map(|(t, _)| ("wheel", t)))
+    {
+        let v = pulses_of(t);
+        let range = revolution_speed_range(&v, t.pulses_per_rev);
+        if let (Some((lo, hi)), Some(mean)) =
+            (range, shaft_frequency_from_pulses(&v, t.pulses_per_rev))
+        {
+            let spread = (hi - lo) / mean;
+            if spread > SPEED_SPREAD_NOTE {
+                notes.push(format!(
+                    "the {shaft} speed varied over the bag, {:.1} to {:.1} r/min by whole \
+                     revolutions ({:.2} % of its mean, {:.1} r/min): the spectra, mesh lines and \
+                     sideband ratios take the mean and their lines are smeared; the \
+                     time-synchronous average resamples each revolution",
+                    60.0 * lo,
+                    60.0 * hi,
+                    100.0 * spread,
+                    60.0 * mean
+                ));
+            }
+        }
+    }
     let f_m = shafts.map(|s| s[0] * z1 as f64);
     let fs_bag = streams
         .values()
