@@ -653,6 +653,7 @@ def cmd_params(a):
         kw = dict(body)
         if cyclone:
             kw.update(client_guid=guid, sequence_number=seq)
+        sent_epoch = time.time()
         wr.write(Req(**kw))
         sent = time.monotonic()
         attempt_end = min(deadline, sent + max(1.0, a.timeout / 4))
@@ -677,7 +678,10 @@ def cmd_params(a):
         raise PeerError(f"timeout after {a.timeout}s: no reply from {node}/{svc} ({a.mapping} mapping, "
                         f"{attempts} request(s) sent; a server speaking the other mapping never answers)", 3)
     out = {"ok": True, "node": node, "service": svc, "mapping": a.mapping, "attempts": attempts,
-           "rtt_ms": round((time.monotonic() - sent) * 1000, 3)}
+           "rtt_ms": round((time.monotonic() - sent) * 1000, 3),
+           # Wall-clock time the answered request was written, s since the epoch (as the node's
+           # stamps): the reference of a change's latency in the stream.
+           "sent_epoch_s": sent_epoch}
     if cyclone:
         out["cyclone_header"] = {"client_guid": reply.client_guid, "sequence_number": reply.sequence_number}
     if a.op == "get":

@@ -40,11 +40,12 @@ use crate::telemetry::{
 /// The default node name.
 pub const NODE_NAME: &str = crate::config::NODE_NAME;
 
-/// Blocks the simulation may run ahead of the wall clock (the publish queue), 160 ms at
-/// defaults: it absorbs the moments another process takes the core (the simulation runs
-/// ~1.5× real time on one core at defaults); a parameter change takes effect at most this
-/// much simulated time later.
-pub const QUEUE_BLOCKS: usize = 16;
+/// Blocks the simulation may run ahead of the wall clock (the publish queue), 320 ms at
+/// defaults: it absorbs the moments the simulation thread gets less than the real-time share
+/// of a core (another process, a host that runs the virtual CPU slow for a while; its compute
+/// factor is 1.3–3.6 at defaults, depending on the machine). A live parameter change takes
+/// effect in the stream this much simulated time later (once the queue is full).
+pub const QUEUE_BLOCKS: usize = 32;
 
 /// Time from start to the first block's deadline, s: room for the first blocks to be computed.
 const START_LEAD_S: f64 = 0.1;
