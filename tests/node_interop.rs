@@ -1605,8 +1605,9 @@ fn malformed_parameter_requests_are_refused_without_a_gap() {
 /// Cyclone reader gets every sensor's topic at 10 ± 1 Hz, and the node's recording holds them;
 /// one recorded window analysed by `gearbox-sim analyze --skip --duration --band` (the
 /// command a user would run on the same samples) gives the same values: the statistics to
-/// 1e-9, the lines within 1e-4 relative (analyze takes the speed from every pulse of the bag,
-/// the node from the window's own pulses).
+/// 1e-9, and so do the lines: both take the speed from the window's own pulses, so the same
+/// code runs on the same samples at the same speed (measured 2026-12-23: every value within
+/// 2e-16; 1e-4 before, when analyze took the speed from every pulse of the bag).
 #[test]
 fn indicator_topics_stream_at_their_rate_and_equal_analyze_on_the_same_window() {
     let Some(py) = peer_python() else { return };
@@ -1737,19 +1738,19 @@ fn indicator_topics_stream_at_their_rate_and_equal_analyze_on_the_same_window() 
     close(
         w.mesh_amplitude,
         &sensor["mesh_lines"][0]["amplitude"],
-        1e-4,
+        1e-9,
         "A(f_m)",
     );
     close(
         w.mesh2_amplitude,
         &sensor["mesh_lines"][1]["amplitude"],
-        1e-4,
+        1e-9,
         "A(2 f_m)",
     );
     close(
         w.sideband_energy_ratio_pinion,
         &sensor["sideband_energy_ratio"][0]["ratio"],
-        1e-4,
+        1e-9,
         "SER pinion",
     );
     let bpfo = w
@@ -1760,7 +1761,7 @@ fn indicator_topics_stream_at_their_rate_and_equal_analyze_on_the_same_window() 
     close(
         w.envelope_line_amplitudes[bpfo],
         &sensor["bearing_lines"][0]["envelope_lines"][2]["amplitude"],
-        1e-4,
+        1e-9,
         "bearing1 BPFO envelope",
     );
 }

@@ -321,6 +321,54 @@ fn analyze_refuses_bad_input_with_one_line() {
     );
 }
 
+/// The simulated bag with its tachometer pulses moved to t' = t₀ + u − k u² (u = t − t₀ from the
+/// first pulse, k = [`RAMP_K`]): a shaft whose speed rises by 1/(1 − 2ku), ≈ 2 % over its 0.2 s,
+/// under the same samples. Returns the bag and t₀, s on the bag's clock.
+fn ramped_bag() -> &'static (PathBuf, f64) {
+    static BAG: OnceLock<(PathBuf, f64)> = OnceLock::new();
+    BAG.get_or_init(|| {
+        let (_, bag, _) = simulated();
+        let ramp = tmp("analyze-speed-ramp");
+        let _ = std::fs::remove_dir_all(&ramp);
+        let t0 = BagReader::open(bag)
+            .unwrap()
+            .filter_map(|m| m.ok())
+            .filter(|m| m.topic.type_name == "gearbox_msgs/msg/TachoPulses")
+            .filter_map(|m| cdr::decode::<TachoPulses>(&m.data).ok())
+            .flat_map(|p| p.pulse_times.into_iter().map(|t| t.as_nanos()))
+            .min()
+            .expect("the bag has pulses") as f64
+            * 1e-9;
+        let mut w = BagWriter::create(&ramp, BagOptions::default()).unwrap();
+        let mut ids = BTreeMap::new();
+        for m in BagReader::open(bag).unwrap() {
+            let m = m.unwrap();
+            let t = &m.topic;
+            let id = *ids.entry(t.name.clone()).or_insert_with(|| {
+                w.add_topic_raw(&t.name, &t.type_name, &t.schema_text, &t.qos_yaml)
+                    .unwrap()
+            });
+            let data = if t.type_name == "gearbox_msgs/msg/TachoPulses" {
+                let mut p: TachoPulses = cdr::decode(&m.data).unwrap();
+                for pt in &mut p.pulse_times {
+                    let u = pt.as_nanos() as f64 * 1e-9 - t0;
+                    *pt = Time::from_nanos(((t0 + u - RAMP_K * u * u) * 1e9).round() as u64);
+                }
+                cdr::encode(&p).unwrap()
+            } else {
+                m.data.clone()
+            };
+            w.write_cdr(id, m.log_time_ns, m.publish_time_ns, &data)
+                .unwrap();
+        }
+        w.finish().unwrap();
+        (ramp, t0)
+    })
+}
+
+/// The ramp of [`ramped_bag`], 1/s.
+const RAMP_K: f64 = 0.05;
+
 #[test]
 fn analyze_says_when_the_speed_changed_over_the_bag() {
     // The simulated bag runs at a steady 5818 r/min: no note. The same bag with its tachometer
@@ -341,41 +389,8 @@ fn analyze_says_when_the_speed_changed_over_the_bag() {
         "{:?}",
         notes(&base)
     );
-    let ramp = tmp("analyze-speed-ramp");
-    let _ = std::fs::remove_dir_all(&ramp);
-    let t0 = BagReader::open(bag)
-        .unwrap()
-        .filter_map(|m| m.ok())
-        .filter(|m| m.topic.type_name == "gearbox_msgs/msg/TachoPulses")
-        .filter_map(|m| cdr::decode::<TachoPulses>(&m.data).ok())
-        .flat_map(|p| p.pulse_times.into_iter().map(|t| t.as_nanos()))
-        .min()
-        .expect("the bag has pulses") as f64
-        * 1e-9;
-    let mut w = BagWriter::create(&ramp, BagOptions::default()).unwrap();
-    let mut ids = BTreeMap::new();
-    for m in BagReader::open(bag).unwrap() {
-        let m = m.unwrap();
-        let t = &m.topic;
-        let id = *ids.entry(t.name.clone()).or_insert_with(|| {
-            w.add_topic_raw(&t.name, &t.type_name, &t.schema_text, &t.qos_yaml)
-                .unwrap()
-        });
-        let data = if t.type_name == "gearbox_msgs/msg/TachoPulses" {
-            let mut p: TachoPulses = cdr::decode(&m.data).unwrap();
-            for pt in &mut p.pulse_times {
-                let u = pt.as_nanos() as f64 * 1e-9 - t0;
-                *pt = Time::from_nanos(((t0 + u - 0.05 * u * u) * 1e9).round() as u64);
-            }
-            cdr::encode(&p).unwrap()
-        } else {
-            m.data.clone()
-        };
-        w.write_cdr(id, m.log_time_ns, m.publish_time_ns, &data)
-            .unwrap();
-    }
-    w.finish().unwrap();
-    let r = analyze_json(&ramp, &[]);
+    let (ramp, _) = ramped_bag();
+    let r = analyze_json(ramp, &[]);
     let said: Vec<String> = notes(&r)
         .into_iter()
         .filter(|n| n.contains("pinion speed varied"))
@@ -391,4 +406,109 @@ fn analyze_says_when_the_speed_changed_over_the_bag() {
     assert!(rpm.len() >= 2, "{}", said[0]);
     assert!((rpm[0] - 5818.0).abs() < 15.0, "{}", said[0]);
     assert!((rpm[1] / rpm[0] - 1.0 - 0.019).abs() < 0.003, "{}", said[0]);
+}
+
+/// `analyze --skip --duration` measures the shaft speed from the pulses inside the window it
+/// analyses (as the node's live indicators do), not from the whole bag's. On the ramped bag
+/// the first and the last 0.08 s must give f_m = z₁ × (pulses in the window − 1) / (their time
+/// span), computed here from the bag's pulses (1e-9), and in the closed-form ratio of the two:
+/// a window whose pulses were at u_f and u_l after t₀ before the warp measures
+/// f / (1 − k (u_f + u_l)) of the steady f (to 1e-5: the steady bag's revolutions differ by
+/// ≈ 1e-7).
+#[test]
+fn analyze_measures_the_speed_inside_the_analysed_window() {
+    let (ramp, t0) = ramped_bag();
+    let fs = 51_200.0;
+    let first_ns = BagReader::open(ramp)
+        .unwrap()
+        .filter_map(|m| m.ok())
+        .filter(|m| m.topic.type_name == "gearbox_msgs/msg/AccelerationBlock")
+        .filter_map(|m| cdr::decode::<AccelerationBlock>(&m.data).ok())
+        .map(|b| b.header.stamp.as_nanos())
+        .min()
+        .unwrap() as f64;
+    let mut pulses: Vec<u64> = BagReader::open(ramp)
+        .unwrap()
+        .filter_map(|m| m.ok())
+        .filter(|m| m.topic.name == "/tacho/pinion")
+        .filter_map(|m| cdr::decode::<TachoPulses>(&m.data).ok())
+        .flat_map(|p| p.pulse_times.into_iter().map(|t| t.as_nanos()))
+        .collect();
+    pulses.sort_unstable();
+    pulses.dedup();
+    let whole = analyze_json(ramp, &[]);
+    let z1 = whole["pinion_teeth"].as_f64().unwrap();
+    let fm_whole = finite(&whole["mesh_frequency_hz"], "f_m of the whole bag");
+    let mut measured = Vec::new();
+    for (skip, samples) in [(0_usize, 4096_usize), (6144, 4096)] {
+        let r = analyze_json(
+            ramp,
+            &[
+                "--skip",
+                &format!("{}", skip as f64 / fs),
+                "--duration",
+                &format!("{}", samples as f64 / fs),
+            ],
+        );
+        let fm = finite(&r["mesh_frequency_hz"], "f_m of the window");
+        let (a, b) = (
+            first_ns + skip as f64 * 1e9 / fs,
+            first_ns + (skip + samples) as f64 * 1e9 / fs,
+        );
+        let inside: Vec<f64> = pulses
+            .iter()
+            .map(|&p| p as f64)
+            .filter(|&p| p >= a && p < b)
+            .map(|p| p * 1e-9)
+            .collect();
+        assert!(inside.len() >= 5, "{} pulses in the window", inside.len());
+        let (pf, pl) = (inside[0], inside[inside.len() - 1]);
+        let want = z1 * (inside.len() - 1) as f64 / (pl - pf);
+        assert!(
+            (fm - want).abs() <= 1e-9 * want,
+            "window at {skip}: f_m {fm} Hz, the window's pulses {want} Hz"
+        );
+        // The unwarped times of its first and last pulse: u' = u − k u².
+        let unwarp = |p: f64| (1.0 - (1.0 - 4.0 * RAMP_K * (p - t0)).sqrt()) / (2.0 * RAMP_K);
+        measured.push((fm, unwarp(pf) + unwarp(pl)));
+    }
+    // Closed form: f_w = f / (1 − k (u_f + u_l)), so the later window over the earlier is
+    // (1 − k s₁) / (1 − k s₂) ≈ 1.012 (s = u_f + u_l), where the whole bag's one speed gave 1.
+    let ((f1, s1), (f2, s2)) = (measured[0], measured[1]);
+    let ratio = (1.0 - RAMP_K * s1) / (1.0 - RAMP_K * s2);
+    assert!(
+        (f2 / f1 - ratio).abs() < 1e-5,
+        "later / earlier window {} against the closed form {ratio}",
+        f2 / f1
+    );
+    assert!(
+        ratio > 1.008,
+        "{ratio}: the windows do not tell the ramp apart"
+    );
+    assert!(
+        f1 < fm_whole && fm_whole < f2,
+        "whole bag {fm_whole} Hz, windows {f1} and {f2} Hz"
+    );
+    // A window shorter than a revolution (5 ms; one is 10.3 ms) holds at most one pulse: the
+    // speed falls back to every pulse of the bag (also those outside the samples' span, which
+    // the full-length analysis above leaves out), and a note says so.
+    let short = analyze_json(ramp, &["--skip", "0.1", "--duration", "0.005"]);
+    let fm_short = finite(&short["mesh_frequency_hz"], "f_m of the short window");
+    let all =
+        z1 * (pulses.len() - 1) as f64 / ((pulses[pulses.len() - 1] - pulses[0]) as f64 * 1e-9);
+    assert!(
+        (fm_short - all).abs() <= 1e-9 * all,
+        "short window: f_m {fm_short} Hz, every pulse of the bag {all} Hz"
+    );
+    let said = short["notes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|n| {
+            n.as_str()
+                .unwrap()
+                .contains("less than one revolution of pinion pulses")
+        })
+        .count();
+    assert_eq!(said, 1, "{}", short["notes"]);
 }

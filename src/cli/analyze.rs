@@ -3,8 +3,9 @@
 //! by message type, not by name, so any namespace works (`/accel/x`, `/gearbox/accel/x`).
 //!
 //! The mesh frequency comes from the tachometer (pinion pulses × z₁, or wheel pulses × z₂), as
-//! a diagnosis tool without labels must get it; only a bag without any tachometer falls back
-//! to the ground-truth `/state` topic, and the report says so.
+//! a diagnosis tool without labels must get it, from the pulses inside the analysed samples'
+//! span; only a bag without any tachometer falls back to the ground-truth `/state` topic, and
+//! the report says so.
 //!
 //! Besides the statistics, mesh lines, SER and FM0 / FM4, each sensor gets the TSA indicators
 //! NA4, M6A, M8A, ER and the strongest once-per-revolution event (angle, tooth) of both shafts,
@@ -342,29 +343,130 @@ pub fn report(path: &Path, params: &Params, options: &ReportOptions) -> Result<R
         ));
     }
 
-    // Shaft speeds and the mesh frequency: tachometer first, ground truth only without one.
+    // The analysis window of every stream, first: its longest gap-free run, after --skip and
+    // --duration. The shaft speeds are then measured over the span the windows cover.
+    struct Window {
+        stream: Stream,
+        signal: Vec<f64>,
+        /// Bag time of the window's first sample, s.
+        t0: f64,
+        /// Bag time of its first sample and just after its last, ns.
+        span_ns: (f64, f64),
+        first_sample_index: u64,
+        gaps: usize,
+    }
     let mut notes = Vec::new();
-    let revs_of = |t: &Tacho| -> Vec<f64> {
-        let mut v: Vec<u64> = t.pulses_ns.clone();
-        v.sort_unstable();
-        v.dedup();
-        let step = t.pulses_per_rev.max(1) as usize;
-        v.iter().step_by(step).map(|&ns| ns as f64 * 1e-9).collect()
-    };
-    let pulses_of = |t: &Tacho| -> Vec<f64> {
-        let mut v: Vec<f64> = t.pulses_ns.iter().map(|&ns| ns as f64 * 1e-9).collect();
-        v.sort_by(f64::total_cmp);
-        v.dedup();
-        v
-    };
-    let speed_of = |t: &Tacho| shaft_frequency_from_pulses(&pulses_of(t), t.pulses_per_rev);
+    let mut windows = Vec::new();
+    for mut s in streams.into_values() {
+        s.blocks.sort_by_key(|b| b.0);
+        s.blocks.dedup_by_key(|b| b.0);
+        // Longest gap-free run of blocks.
+        let mut runs: Vec<(usize, usize)> = Vec::new(); // (start block, end block exclusive)
+        let mut start = 0;
+        for i in 1..=s.blocks.len() {
+            let gap = i == s.blocks.len()
+                || s.blocks[i].0 != s.blocks[i - 1].0 + s.blocks[i - 1].2.len() as u64;
+            if gap {
+                runs.push((start, i));
+                start = i;
+            }
+        }
+        let gaps = runs.len().saturating_sub(1);
+        let len =
+            |r: &(usize, usize)| -> usize { s.blocks[r.0..r.1].iter().map(|b| b.2.len()).sum() };
+        let best = *runs
+            .iter()
+            .max_by_key(|r| len(r))
+            .ok_or_else(|| input(path, format_args!("topic {}: no samples", s.topic)))?;
+        if gaps > 0 {
+            notes.push(format!(
+                "{}: {gaps} gap(s) in the sample indices; the longest gap-free run is analysed",
+                s.topic
+            ));
+        }
+        let (first_index, first_ns) = (s.blocks[best.0].0, s.blocks[best.0].1);
+        let skip = (options.skip * s.sample_rate).round() as usize;
+        let signal: Vec<f64> = s.blocks[best.0..best.1]
+            .iter()
+            .flat_map(|b| b.2.iter().map(|&v| v as f64))
+            .skip(skip)
+            .take(
+                options
+                    .duration
+                    .map_or(usize::MAX, |d| (d * s.sample_rate).round() as usize),
+            )
+            .collect();
+        if signal.len() < 64 {
+            return Err(input(
+                path,
+                format_args!(
+                    "topic {}: {} samples to analyse{}, need at least 64",
+                    s.topic,
+                    signal.len(),
+                    if skip > 0 { " after --skip" } else { "" }
+                ),
+            ));
+        }
+        let t0_ns = first_ns as f64 + skip as f64 * 1e9 / s.sample_rate;
+        let span_ns = (t0_ns, t0_ns + signal.len() as f64 * 1e9 / s.sample_rate);
+        s.blocks = Vec::new();
+        windows.push(Window {
+            stream: s,
+            signal,
+            t0: t0_ns * 1e-9,
+            span_ns,
+            first_sample_index: first_index + skip as u64,
+            gaps,
+        });
+    }
+
+    // Shaft speeds and the mesh frequency: tachometer first, ground truth only without one.
+    // The speeds are those of the analysed samples: measured from the pulses stamped inside
+    // the span the windows cover, as the node's live indicators measure each window's own
+    // (src/diagnosis.rs); from all the bag's pulses only when that span holds less than one
+    // whole revolution of them (said in a note).
+    let span_ns = windows
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), w| {
+            (a.min(w.span_ns.0), b.max(w.span_ns.1))
+        });
+    for t in tachos.values_mut() {
+        t.pulses_ns.sort_unstable();
+        t.pulses_ns.dedup();
+    }
+    // The pulses each shaft's speed is measured from, s.
+    let mut measured: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
+    for (shaft, t) in &tachos {
+        let ppr = t.pulses_per_rev as usize;
+        let seconds = |ns: &u64| *ns as f64 * 1e-9;
+        let inside: Vec<f64> = t
+            .pulses_ns
+            .iter()
+            .filter(|&&ns| (ns as f64) >= span_ns.0 && (ns as f64) < span_ns.1)
+            .map(seconds)
+            .collect();
+        let pulses = if inside.len() > ppr {
+            inside
+        } else {
+            if (shaft == "pinion" || shaft == "wheel") && t.pulses_ns.len() > ppr {
+                notes.push(format!(
+                    "less than one revolution of {shaft} pulses inside the analysed samples: \
+                     the {shaft} speed is taken from all the bag's pulses"
+                ));
+            }
+            t.pulses_ns.iter().map(seconds).collect()
+        };
+        measured.insert(shaft.as_str(), pulses);
+    }
+    let speed_of =
+        |shaft: &str, t: &Tacho| shaft_frequency_from_pulses(&measured[shaft], t.pulses_per_rev);
     let ratio = z1 as f64 / z2 as f64;
     let pinion = tachos
         .get("pinion")
-        .and_then(|t| speed_of(t).map(|f| (t, f)));
+        .and_then(|t| speed_of("pinion", t).map(|f| (t, f)));
     let wheel = tachos
         .get("wheel")
-        .and_then(|t| speed_of(t).map(|f| (t, f)));
+        .and_then(|t| speed_of("wheel", t).map(|f| (t, f)));
     for shaft in tachos.keys().filter(|k| *k != "pinion" && *k != "wheel") {
         notes.push(format!("tachometer of an unknown shaft `{shaft}` ignored"));
     }
@@ -398,20 +500,16 @@ pub fn report(path: &Path, params: &Params, options: &ReportOptions) -> Result<R
             (None, None)
         }
     };
-    // One speed is taken for the record: say so when it was not steady.
-    if let Some((shaft, t)) = pinion
-        .map(|(t, _)| ("pinion", t))
-        .or(wheel.map(|(t, _)| ("wheel", t)))
+    // One speed is taken for the analysed samples: say so when it was not steady.
+    if let Some((shaft, t, mean)) = pinion
+        .map(|(t, f)| ("pinion", t, f))
+        .or(wheel.map(|(t, f)| ("wheel", t, f)))
     {
-        let v = pulses_of(t);
-        let range = revolution_speed_range(&v, t.pulses_per_rev);
-        if let (Some((lo, hi)), Some(mean)) =
-            (range, shaft_frequency_from_pulses(&v, t.pulses_per_rev))
-        {
+        if let Some((lo, hi)) = revolution_speed_range(&measured[shaft], t.pulses_per_rev) {
             let spread = (hi - lo) / mean;
             if spread > SPEED_SPREAD_NOTE {
                 notes.push(format!(
-                    "the {shaft} speed varied over the bag, {:.1} to {:.1} r/min by whole \
+                    "the {shaft} speed varied over the analysed samples, {:.1} to {:.1} r/min by whole \
                      revolutions ({:.2} % of its mean, {:.1} r/min): the spectra, mesh lines and \
                      sideband ratios take the mean and their lines are smeared; the \
                      time-synchronous average resamples each revolution",
@@ -424,69 +522,26 @@ pub fn report(path: &Path, params: &Params, options: &ReportOptions) -> Result<R
         }
     }
     let f_m = shafts.map(|s| s[0] * z1 as f64);
-    let fs_bag = streams
-        .values()
-        .map(|s| s.sample_rate)
-        .next()
-        .unwrap_or(0.0);
+    let fs_bag = windows.first().map(|w| w.stream.sample_rate).unwrap_or(0.0);
     // The options the node's live indicators use too (gearbox_sim::diagnosis): the bearings'
     // lines at these shaft speeds, the chain delay, the tooth convention.
     let condition = condition_options(params, shafts, fs_bag, options.harmonics, band);
+    // The time-synchronous average takes the revolutions from every pulse (it uses those its
+    // signal spans).
+    let revs_of = |t: &Tacho| -> Vec<f64> {
+        let step = t.pulses_per_rev.max(1) as usize;
+        t.pulses_ns
+            .iter()
+            .step_by(step)
+            .map(|&ns| ns as f64 * 1e-9)
+            .collect()
+    };
     let pinion_revs = tachos.get("pinion").map(revs_of).unwrap_or_default();
     let wheel_revs = tachos.get("wheel").map(revs_of).unwrap_or_default();
 
     let mut sensors = Vec::new();
-    for s in streams.values_mut() {
-        s.blocks.sort_by_key(|b| b.0);
-        s.blocks.dedup_by_key(|b| b.0);
-        // Longest gap-free run of blocks.
-        let mut runs: Vec<(usize, usize)> = Vec::new(); // (start block, end block exclusive)
-        let mut start = 0;
-        for i in 1..=s.blocks.len() {
-            let gap = i == s.blocks.len()
-                || s.blocks[i].0 != s.blocks[i - 1].0 + s.blocks[i - 1].2.len() as u64;
-            if gap {
-                runs.push((start, i));
-                start = i;
-            }
-        }
-        let gaps = runs.len().saturating_sub(1);
-        let len =
-            |r: &(usize, usize)| -> usize { s.blocks[r.0..r.1].iter().map(|b| b.2.len()).sum() };
-        let best = *runs
-            .iter()
-            .max_by_key(|r| len(r))
-            .ok_or_else(|| input(path, format_args!("topic {}: no samples", s.topic)))?;
-        if gaps > 0 {
-            notes.push(format!(
-                "{}: {gaps} gap(s) in the sample indices; the longest gap-free run is analysed",
-                s.topic
-            ));
-        }
-        let first = &s.blocks[best.0];
-        let skip = (options.skip * s.sample_rate).round() as usize;
-        let signal: Vec<f64> = s.blocks[best.0..best.1]
-            .iter()
-            .flat_map(|b| b.2.iter().map(|&v| v as f64))
-            .skip(skip)
-            .take(
-                options
-                    .duration
-                    .map_or(usize::MAX, |d| (d * s.sample_rate).round() as usize),
-            )
-            .collect();
-        if signal.len() < 64 {
-            return Err(input(
-                path,
-                format_args!(
-                    "topic {}: {} samples to analyse{}, need at least 64",
-                    s.topic,
-                    signal.len(),
-                    if skip > 0 { " after --skip" } else { "" }
-                ),
-            ));
-        }
-        let t0 = first.1 as f64 * 1e-9 + skip as f64 / s.sample_rate;
+    for w in &windows {
+        let (s, signal, t0) = (&w.stream, &w.signal, w.t0);
         let shaft_inputs: Vec<ShaftInput<'_>> = match shafts {
             Some([f1, f2]) => vec![
                 ShaftInput {
@@ -514,7 +569,7 @@ pub fn report(path: &Path, params: &Params, options: &ReportOptions) -> Result<R
             }
         }
         let report =
-            condition_report_with(&signal, s.sample_rate, t0, f_m, &shaft_inputs, &condition)
+            condition_report_with(signal, s.sample_rate, t0, f_m, &shaft_inputs, &condition)
                 .map_err(|e| input(path, format_args!("topic {}: {e}", s.topic)))?;
         sensors.push(SensorReport {
             sensor_id: s.sensor_id.clone(),
@@ -523,8 +578,8 @@ pub fn report(path: &Path, params: &Params, options: &ReportOptions) -> Result<R
             unit: s.unit.clone(),
             sample_rate_hz: s.sample_rate,
             samples: signal.len(),
-            first_sample_index: first.0 + skip as u64,
-            gaps,
+            first_sample_index: w.first_sample_index,
+            gaps: w.gaps,
             start_time_s: t0,
             duration_s: signal.len() as f64 / s.sample_rate,
             report,
