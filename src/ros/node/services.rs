@@ -4,6 +4,7 @@
 //! async runtime and publishes with `async_publish`, so a slow reliable reader delays this
 //! loop's next message, never the spinner or another thread.
 
+use futures::FutureExt as _;
 use ros2_client::{Message, NodeLoggingHandle, RmwRequestId, Server};
 
 use super::*;
@@ -421,7 +422,18 @@ impl MainLoop<'_> {
                     eprintln!("gearbox_sim: {m}");
                     ros2_client::rosout!(*self.logger, ros2_client::ros2::LogLevel::Warn, "{}", m);
                 },
-                _ = sigcont.recv() => return StopReason::Resumed,
+                _ = sigcont.recv() => {
+                    // `timeout` (and some supervisors) send SIGCONT right after the SIGINT or
+                    // SIGTERM, in case the process was stopped: the signal that asked for the
+                    // stop is the reason, whichever of the two this select took first.
+                    if sigint.recv().now_or_never().is_some() {
+                        return StopReason::Signal("SIGINT");
+                    }
+                    if sigterm.recv().now_or_never().is_some() {
+                        return StopReason::Signal("SIGTERM");
+                    }
+                    return StopReason::Resumed;
+                },
             }
         }
     }
