@@ -10,9 +10,18 @@
 //!
 //! The node runs as the binary its users run when `GEARBOX_SIM_NODE_BIN` names it
 //! (tests/run-all.sh builds the release binary for it): the tests that assert zero deadline
-//! misses at real time hold the pace of that binary, not of the test profile's (≈ 1.5× real
-//! time at defaults on this machine, with less headroom once faults are on). Without the
-//! variable the test profile's binary is used.
+//! misses hold the pace of that binary, not of the test profile's. Without the variable the
+//! test profile's binary is used.
+//!
+//! **The pace.** The tests run the node at real time when this machine gives it the headroom
+//! for it, and slower (`realtime_factor` < 1) when it does not, their listening windows, sleeps
+//! and expected rates scaled to match ([`pace`]): what they check (no gap, no deadline miss, no
+//! dropped block, the samples bit for bit, the services, the signals) is the node's own
+//! doing at any pace, while how fast the node computes is the machine's, measured in
+//! benchmarks (docs/performance.md). On the 2-vCPU Intel Xeon the node computes the defaults at
+//! 3.1–3.6× real time and the tests run at 1; on a 2 GHz AMD EPYC Zen 1 at 1.3–1.5×, where
+//! real-time tests failed 3 and 6 of 17 in two fresh-clone CIs (the node's thread, sharing the
+//! two cores with the Python peers, then computed at 1.00–1.25× real time).
 
 mod common;
 
@@ -26,10 +35,99 @@ fn node_bin() -> PathBuf {
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::sync::Mutex;
+use std::sync::{Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
+
+/// The compute factor the node tests ask of the node at their pace: simulated seconds computed
+/// per second of its simulation thread, over simulated seconds per wall second. At 3 the
+/// thread needs a third of a core, as it did at real time on the Xeon, where the whole test
+/// command passed with every node test at 0 deadline misses, next to one busy core too
+/// (docs/performance.md, "The real-time factors").
+const HEADROOM: f64 = 3.0;
+
+/// The slowest pace the tests accept: a machine slower than this (a compute factor below
+/// 0.6) fails them rather than have them run for most of an hour.
+const MIN_PACE: f64 = 0.2;
+
+/// The node tests' pace, simulated s per wall s: `GEARBOX_SIM_TEST_PACE` when set (in
+/// (0, 1]), else 1 when the node's binary computes the defaults at ≥ [`HEADROOM`] × real
+/// time here, else that compute factor / HEADROOM, rounded down to a multiple of 0.05.
+/// The compute factor is measured once per test binary: the node at the defaults, unpaced,
+/// for 4 simulated seconds (its `compute_realtime_factor` in `--report-json`).
+fn pace() -> f64 {
+    static PACE: OnceLock<f64> = OnceLock::new();
+    *PACE.get_or_init(|| {
+        if let Some(v) = std::env::var_os("GEARBOX_SIM_TEST_PACE") {
+            let v = v.to_string_lossy();
+            let p: f64 = v.trim().parse().unwrap_or_else(|_| {
+                panic!("GEARBOX_SIM_TEST_PACE={v}: not a number")
+            });
+            assert!(
+                p > 0.0 && p <= 1.0,
+                "GEARBOX_SIM_TEST_PACE={v}: must be in (0, 1]"
+            );
+            eprintln!("node tests: pace {p} (GEARBOX_SIM_TEST_PACE)");
+            return p;
+        }
+        let report = common::tmp(&format!("node-pace-{}.json", rand_suffix()));
+        let out = Command::new(node_bin())
+            .args([
+                "run",
+                "--duration",
+                "4",
+                "--set",
+                "realtime_factor=0",
+                "--report-json",
+                report.to_str().unwrap(),
+            ])
+            .env("ROS_DOMAIN_ID", "160")
+            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+            .env_remove("RMW_IMPLEMENTATION")
+            .output()
+            .expect("the node runs");
+        assert!(
+            out.status.success(),
+            "the pace calibration run failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let r = read_report(&report);
+        let c = r["compute_realtime_factor"]
+            .as_f64()
+            .unwrap_or_else(|| panic!("no compute_realtime_factor: {r}"));
+        let p = ((c / HEADROOM).min(1.0) * 20.0).floor() / 20.0;
+        eprintln!(
+            "node tests: pace {p} (the node computes the defaults at {c:.2}x real time here, unpaced; {HEADROOM}x asked at the pace)"
+        );
+        assert!(
+            p >= MIN_PACE,
+            "the node computes the defaults at only {c:.2}x real time on this machine: the node tests need {:.2}x for their slowest pace {MIN_PACE}",
+            MIN_PACE * HEADROOM
+        );
+        p
+    })
+}
+
+/// Wall-clock seconds that hold `sim_s` simulated seconds at the tests' [`pace`].
+fn wall_s(sim_s: f64) -> f64 {
+    sim_s / pace()
+}
+
+/// [`wall_s`] as a duration (sleeps, timeouts).
+fn wall(sim_s: f64) -> Duration {
+    Duration::from_secs_f64(wall_s(sim_s))
+}
+
+/// [`wall_s`] as a command-line argument (a peer's `--duration`).
+fn wall_arg(sim_s: f64) -> String {
+    format!("{:.3}", wall_s(sim_s))
+}
+
+/// A rate of `hz` per simulated second as it arrives, per wall second, at the tests' pace.
+fn paced_hz(hz: f64) -> f64 {
+    hz * pace()
+}
 
 static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
@@ -67,11 +165,21 @@ impl NodeProc {
         Self::spawn(cmd, domain, args, extra_env)
     }
 
+    /// `args` start with the subcommand; a `run` that does not set `realtime_factor` itself
+    /// runs at the tests' [`pace`].
     fn spawn(mut cmd: Command, domain: u16, args: &[&str], extra_env: &[(&str, &str)]) -> Self {
         let stderr_path = common::tmp(&format!("node-{domain}-{}.err", rand_suffix()));
         let stderr = std::fs::File::create(&stderr_path).unwrap();
-        cmd.args(args)
-            .env("ROS_DOMAIN_ID", domain.to_string())
+        let paced = args.first() == Some(&"run")
+            && !args.iter().any(|a| a.contains("realtime_factor"))
+            && pace() < 1.0;
+        if paced {
+            cmd.args(["run", "--set", &format!("realtime_factor={}", pace())])
+                .args(&args[1..]);
+        } else {
+            cmd.args(args);
+        }
+        cmd.env("ROS_DOMAIN_ID", domain.to_string())
             .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
             .env_remove("RMW_IMPLEMENTATION")
             .stdout(Stdio::null())
@@ -264,7 +372,7 @@ fn a_stalled_node_loses_no_block_to_best_effort_readers() {
             "--topics",
             ACCEL,
             "--duration",
-            "9",
+            &wall_arg(9.0),
             "--wait-match",
             "10",
             "--reliability",
@@ -272,7 +380,7 @@ fn a_stalled_node_loses_no_block_to_best_effort_readers() {
         ],
     );
     // The reader matches within a few seconds; stall the node in the middle of its window.
-    std::thread::sleep(Duration::from_secs(5));
+    std::thread::sleep(wall(5.0));
     let busy = format!(
         "import time\nend = time.monotonic() + {}\nwhile time.monotonic() < end: pass",
         STALL_MS as f64 / 1000.0
@@ -285,7 +393,7 @@ fn a_stalled_node_loses_no_block_to_best_effort_readers() {
         .expect("chrt runs");
     assert!(stalled.success(), "the busy loop ran");
     let (code_be, v) = be.join().unwrap();
-    let (code, log) = node.wait(Duration::from_secs(40));
+    let (code, log) = node.wait(wall(40.0));
     assert_eq!(code, 0, "{log}");
     let r = read_report(&report);
     eprintln!("node: {r}");
@@ -340,7 +448,7 @@ fn accel_topics_stream_gap_free_to_reliable_and_best_effort_readers() {
             "--topics",
             ACCEL,
             "--duration",
-            "10",
+            &wall_arg(10.0),
             "--reliability",
             "reliable",
             "--samples-out",
@@ -357,13 +465,13 @@ fn accel_topics_stream_gap_free_to_reliable_and_best_effort_readers() {
             "--topics",
             ACCEL,
             "--duration",
-            "10",
+            &wall_arg(10.0),
             "--reliability",
             "best_effort",
         ],
     );
     let (code_r, rel) = reliable.join().unwrap();
-    let (code, log) = node.wait(Duration::from_secs(40));
+    let (code, log) = node.wait(wall(40.0));
     assert_eq!(code, 0, "{log}");
     eprintln!("node: {}", read_report(&report));
     assert_eq!(code_r, 0, "{rel}");
@@ -377,7 +485,11 @@ fn accel_topics_stream_gap_free_to_reliable_and_best_effort_readers() {
             // Arrival rate over the listening window; a reliable reader that matches while the
             // node runs gets its first blocks together, so allow 3 %.
             let rate = t["rate_hz"].as_f64().unwrap();
-            assert!((rate - 100.0).abs() < 3.0, "{name} {topic}: {rate} Hz");
+            assert!(
+                (rate - paced_hz(100.0)).abs() < paced_hz(3.0),
+                "{name} {topic}: {rate} Hz at pace {}",
+                pace()
+            );
             assert_eq!(t["gaps"], 0, "{name} {topic}: {t}");
             assert_eq!(t["missing_samples"], 0, "{name} {topic}: {t}");
             assert_eq!(t["decode_ok"], true, "{name} {topic}");
@@ -544,12 +656,12 @@ fn parameters_work_in_both_service_mappings() {
                 "--topics",
                 "state,accel/bearing1_radial",
                 "--duration",
-                "3",
+                &wall_arg(3.0),
                 "--spectrum",
                 "--band",
                 "600:1800",
                 "--spectrum-after",
-                "1",
+                &wall_arg(1.0),
             ],
         );
         assert_eq!(code, 0, "{s}");
@@ -656,17 +768,17 @@ fn wear_change_while_listening_has_no_gap_and_no_deadline_miss() {
             "--topics",
             &format!("{ACCEL},state"),
             "--duration",
-            "9",
+            &wall_arg(9.0),
             "--max-points",
             "2000",
         ],
     );
-    std::thread::sleep(Duration::from_secs(4));
+    std::thread::sleep(wall(4.0));
     let v = params(&py, domain, "enhanced", &["set", "wear_cycles=1e8:double"]);
     assert_eq!(v["results"][0]["successful"], true, "{v}");
     let (code, s) = listener.join().unwrap();
     assert_eq!(code, 0, "{s}");
-    let (code, log) = node.wait(Duration::from_secs(40));
+    let (code, log) = node.wait(wall(40.0));
     assert_eq!(code, 0, "{log}");
     for topic in ACCEL.split(',') {
         assert_eq!(
@@ -742,7 +854,7 @@ fn fault_change_while_listening_has_no_gap_and_faults_lists_it_within_a_block() 
             "--topics",
             &format!("{ACCEL},state,faults"),
             "--duration",
-            "11",
+            &wall_arg(11.0),
             "--max-points",
             "2000",
             "--wait-match",
@@ -773,6 +885,8 @@ fn fault_change_while_listening_has_no_gap_and_faults_lists_it_within_a_block() 
         ],
     );
     std::thread::sleep(Duration::from_secs(2));
+    // The stamps are the node's time origin (after this) plus simulated time.
+    let spawned = epoch_s();
     let node = NodeProc::start(
         domain,
         &[
@@ -784,7 +898,7 @@ fn fault_change_while_listening_has_no_gap_and_faults_lists_it_within_a_block() 
         ],
         &[],
     );
-    std::thread::sleep(Duration::from_secs(4));
+    std::thread::sleep(wall(4.0));
     // One request (one peer process while the node runs): the crack on tooth 7 (new mesh
     // tables, built off the real-time thread), the spall (new bearing defects), and a tooth past
     // z1 = 24, refused with the key's name, nothing of it changing (the crack stays on tooth 7).
@@ -808,7 +922,7 @@ fn fault_change_while_listening_has_no_gap_and_faults_lists_it_within_a_block() 
     assert_eq!(v["results"][3]["successful"], false, "{v}");
     let reason = v["results"][3]["reason"].as_str().unwrap();
     assert!(reason.contains("pinion_crack_tooth"), "{reason}");
-    std::thread::sleep(Duration::from_millis(1500));
+    std::thread::sleep(wall(1.5));
     // A late subscriber, after the set, with the writer's QoS (keep last 1): transient local
     // hands it the current state. (rustdds keeps the samples a reliable reader has not acked
     // yet in its history too and hands them to a late joiner, oldest first: a deeper reader
@@ -818,7 +932,7 @@ fn fault_change_while_listening_has_no_gap_and_faults_lists_it_within_a_block() 
     assert_eq!(code, 0, "{late}");
     let (code, s) = listener.join().unwrap();
     assert_eq!(code, 0, "{s}");
-    let (code, log) = node.wait(Duration::from_secs(40));
+    let (code, log) = node.wait(wall(40.0));
     assert_eq!(code, 0, "{log}");
     for topic in ACCEL.split(',') {
         assert_eq!(
@@ -848,18 +962,26 @@ fn fault_change_while_listening_has_no_gap_and_faults_lists_it_within_a_block() 
         .map(|row| row[0].as_f64().unwrap())
         .collect();
     // The set is answered somewhere between `sent` (before the peer process starts) and
-    // `set` (its reply); the block that lists the fault ends after the request was sent.
+    // `set` (its reply); the block that lists the fault ends after the request was sent. A
+    // stamp is origin + P (wall − origin) at pace P ≤ 1, the origin after `spawned`: the stamp
+    // the stream had when the request was sent is at least P sent + (1 − P) spawned (`sent`
+    // itself at real time), and at most P set + (1 − P) set = `set`.
+    let p = pace();
+    let sent_stamp = p * sent + (1.0 - p) * spawned;
     for f in [&crack, &spall] {
         let stamp = first_with(f)[0].as_f64().unwrap();
         assert!(
             state_stamps.contains(&stamp),
             "{f:?} at {stamp}: not the end of a block of the stream"
         );
-        assert!(stamp >= sent, "{f:?} at {stamp}, sent at {sent}");
+        assert!(
+            stamp >= sent_stamp,
+            "{f:?} at {stamp}, sent at {sent} (the stream's stamp then ≥ {sent_stamp}, pace {p})"
+        );
         eprintln!(
-            "{f:?}: first listed in the block ending {:+.3} s after the set's reply ({:.3} s after the request was sent)",
-            stamp - set,
-            stamp - sent
+            "{f:?}: first listed in the block ending at most {:.3} s of stream after the request was sent (pace {p}; {:+.3} s after the set's reply at real time)",
+            stamp - sent_stamp,
+            stamp - set
         );
     }
     let last = listed(faults.last().unwrap());
@@ -1040,16 +1162,16 @@ fn ctrl_z_is_refused_and_a_stop_then_continue_stops_the_node_loudly() {
             "--topics",
             topic,
             "--duration",
-            "6",
+            &wall_arg(6.0),
         ],
     );
-    std::thread::sleep(Duration::from_secs(3));
+    std::thread::sleep(wall(3.0));
     node.signal("TSTP");
     let (code_l, v) = listener.join().unwrap();
     assert_eq!(code_l, 0, "{v}");
     let t = &v["topics"][topic];
     assert_eq!(t["gaps"], 0, "{t}");
-    // 6 s at 100 blocks/s, the SIGTSTP inside the window: the stream went on after it.
+    // 6 simulated s at 100 blocks/s, the SIGTSTP inside the window: the stream went on after it.
     let count = t["count"].as_u64().unwrap();
     assert!(count >= 580, "{count} blocks in 6 s: {t}");
     assert!(
@@ -1171,7 +1293,7 @@ fn signals_finalise_the_recording_and_a_bad_record_dir_never_stops_the_node() {
             ],
             &[],
         );
-        std::thread::sleep(Duration::from_secs(3));
+        std::thread::sleep(wall(3.0));
         node.signal(sig);
         let (code, log) = node.wait(Duration::from_secs(15));
         assert_eq!(code, 0, "{log}");
@@ -1196,7 +1318,7 @@ fn signals_finalise_the_recording_and_a_bad_record_dir_never_stops_the_node() {
         ],
         &[],
     );
-    let (code, log) = node.wait(Duration::from_secs(30));
+    let (code, log) = node.wait(wall(30.0));
     assert_eq!(code, 0, "{log}");
     let r = read_report(&report);
     assert_eq!(r["blocks_published"], 200, "{r}");
@@ -1375,14 +1497,15 @@ fn end_of_life_hold_reports_the_limit_and_a_new_gear_ends_it() {
     let domain = 123;
     let report = common::tmp("node-eol-hold-report.json");
     let start = format!("wear_cycles:={:e}", 0.985 * limit);
+    // 25 s of wall clock for the eight peer runs below on a loaded machine (next to a busy
+    // core they took more than 12 s, and the last found the node gone).
+    let duration = (25.0 * pace()).ceil();
     let node = NodeProc::start(
         domain,
         &[
             "run",
-            // Room for the eight peer runs below on a loaded machine (next to a busy core
-            // they took more than 12 s, and the last found the node gone).
             "--duration",
-            "25",
+            &format!("{duration}"),
             "--report-json",
             report.to_str().unwrap(),
             "--ros-args",
@@ -1395,8 +1518,8 @@ fn end_of_life_hold_reports_the_limit_and_a_new_gear_ends_it() {
         ],
         &[],
     );
-    node.wait_for_log("worn to its limit", Duration::from_secs(10));
-    std::thread::sleep(Duration::from_millis(500));
+    node.wait_for_log("worn to its limit", wall(10.0));
+    std::thread::sleep(wall(0.5));
     // /rosout is transient local: a late reader gets what the node logged (its start line
     // and the end of life).
     let (_, log) = peer(
@@ -1468,7 +1591,7 @@ fn end_of_life_hold_reports_the_limit_and_a_new_gear_ends_it() {
     // A new gear: wear_cycles back to 0.
     let v = params(&py, domain, "enhanced", &["set", "wear_cycles=0.0"]);
     assert_eq!(v["results"][0]["successful"], true, "{v}");
-    std::thread::sleep(Duration::from_secs(3));
+    std::thread::sleep(wall(3.0));
     let (code, d) = peer(
         &py,
         domain,
@@ -1508,11 +1631,11 @@ fn end_of_life_hold_reports_the_limit_and_a_new_gear_ends_it() {
         .map(|x| x["kind"].as_str().unwrap())
         .collect();
     assert!(!kinds.contains(&"worn_out"), "{kinds:?}");
-    let (code, log) = node.wait(Duration::from_secs(30));
+    let (code, log) = node.wait(wall(30.0));
     assert_eq!(code, 0, "{log}");
     let r = read_report(&report);
     assert_eq!(r["stop"], "duration", "{r}");
-    assert_eq!(r["blocks_published"], 2500, "{r}");
+    assert_eq!(r["blocks_published"], (duration * 100.0) as u64, "{r}");
     assert_eq!(r["deadline_misses"], 0, "{r}");
 }
 
@@ -1555,10 +1678,10 @@ fn malformed_parameter_requests_are_refused_without_a_gap() {
                 "--topics",
                 "accel/bearing1_radial",
                 "--duration",
-                "8",
+                &wall_arg(8.0),
             ],
         );
-        std::thread::sleep(Duration::from_secs(1));
+        std::thread::sleep(wall(1.0));
         let (code, j) = peer(
             &py,
             domain,
@@ -1584,7 +1707,7 @@ fn malformed_parameter_requests_are_refused_without_a_gap() {
         assert_eq!(t["gaps"], 0, "{t}");
         assert_eq!(t["missing_samples"], 0, "{t}");
         assert!(t["count"].as_u64().unwrap() >= 780, "{t}");
-        let (code, log) = node.wait(Duration::from_secs(30));
+        let (code, log) = node.wait(wall(30.0));
         assert_eq!(code, 0, "{log}");
         let r = read_report(&report);
         assert_eq!(r["blocks_published"], 1400, "{r}");
@@ -1646,11 +1769,11 @@ fn indicator_topics_stream_at_their_rate_and_equal_analyze_on_the_same_window() 
             "--topics",
             &topics.join(","),
             "--duration",
-            "4",
+            &wall_arg(4.0),
         ],
     );
     assert_eq!(code, 0, "{s}");
-    let (code, log) = node.wait(Duration::from_secs(40));
+    let (code, log) = node.wait(wall(40.0));
     assert_eq!(code, 0, "{log}");
     let r = read_report(&report);
     eprintln!(
@@ -1663,8 +1786,9 @@ fn indicator_topics_stream_at_their_rate_and_equal_analyze_on_the_same_window() 
     for t in &topics {
         let rate = s["topics"][t]["rate_hz"].as_f64().unwrap_or(0.0);
         assert!(
-            (rate - 10.0).abs() <= 1.0,
-            "{t}: {rate} Hz: {}",
+            (rate - paced_hz(10.0)).abs() <= paced_hz(1.0),
+            "{t}: {rate} Hz at pace {}: {}",
+            pace(),
             s["topics"][t]
         );
     }
@@ -1844,13 +1968,19 @@ fn foxglove_view_advertises_every_topic_and_a_vanished_client_costs_the_node_not
         std::thread::spawn(move || foxglove_client(&py, &args))
     };
     let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
-    let vanishing = spawn(s(&[&url, "--duration", "10", "--abort-after", "2"]));
-    let stalled = spawn(s(&[&url, "--duration", "8", "--stall"]));
+    let vanishing = spawn(s(&[
+        &url,
+        "--duration",
+        &wall_arg(10.0),
+        "--abort-after",
+        &wall_arg(2.0),
+    ]));
+    let stalled = spawn(s(&[&url, "--duration", &wall_arg(8.0), "--stall"]));
     // A live set while the client listens: its parameter event and log line reach the view.
     let setter = {
         let py = py.clone();
         std::thread::spawn(move || {
-            std::thread::sleep(Duration::from_secs(3));
+            std::thread::sleep(wall(3.0));
             params(
                 &py,
                 domain,
@@ -1865,7 +1995,7 @@ fn foxglove_view_advertises_every_topic_and_a_vanished_client_costs_the_node_not
         &s(&[
             &url,
             "--duration",
-            "8",
+            &wall_arg(8.0),
             "--samples-out",
             npz.to_str().unwrap(),
         ]),
@@ -1873,7 +2003,7 @@ fn foxglove_view_advertises_every_topic_and_a_vanished_client_costs_the_node_not
     let set = setter.join().unwrap();
     let (code_vanishing, gone) = vanishing.join().unwrap();
     let (code_stalled, _) = stalled.join().unwrap();
-    let (node_code, log) = node.wait(Duration::from_secs(40));
+    let (node_code, log) = node.wait(wall(40.0));
     assert_eq!(node_code, 0, "{log}");
     assert_eq!(
         (code, code_vanishing, code_stalled),
@@ -1912,6 +2042,10 @@ fn foxglove_view_advertises_every_topic_and_a_vanished_client_costs_the_node_not
     ] {
         expected.push((t.to_string(), ty));
     }
+    if pace() < 1.0 {
+        // Off real time the node publishes simulated time, and the view carries it.
+        expected.push(("/clock".to_string(), "rosgraph_msgs/msg/Clock"));
+    }
     expected.sort();
     let channels = v["channels"].as_array().unwrap();
     let mut advertised: Vec<(String, &str)> = channels
@@ -1936,20 +2070,28 @@ fn foxglove_view_advertises_every_topic_and_a_vanished_client_costs_the_node_not
         let t = &topics[format!("/accel/{s}")];
         assert!(t["count"].as_u64().unwrap() >= 700, "{s}: {t}");
         let rate = t["rate_hz"].as_f64().unwrap();
-        assert!((rate - 100.0).abs() < 3.0, "{s}: {rate} Hz: {t}");
+        assert!(
+            (rate - paced_hz(100.0)).abs() < paced_hz(3.0),
+            "{s}: {rate} Hz at pace {}: {t}",
+            pace()
+        );
         assert_eq!(t["gaps"], 0, "{s}: {t}");
         assert_eq!(t["decode_errors"], 0, "{s}: {t}");
         assert_eq!(t["nonfinite_blocks"], 0, "{s}: {t}");
         assert_eq!(t["last"]["samples"], 512, "{t}");
         let t = &topics[format!("/accel/{s}/indicators")];
         let rate = t["rate_hz"].as_f64().unwrap();
-        assert!((rate - 10.0).abs() < 1.5, "{s} indicators: {rate} Hz: {t}");
+        assert!(
+            (rate - paced_hz(10.0)).abs() < paced_hz(1.5),
+            "{s} indicators: {rate} Hz at pace {}: {t}",
+            pace()
+        );
         assert_eq!(t["decode_errors"], 0, "{t}");
         assert!(t["last"]["rms"].as_f64().unwrap() > 0.0, "{t}");
     }
     let state = &topics["/state"];
     assert!(
-        (state["rate_hz"].as_f64().unwrap() - 100.0).abs() < 3.0,
+        (state["rate_hz"].as_f64().unwrap() - paced_hz(100.0)).abs() < paced_hz(3.0),
         "{state}"
     );
     // The latched topics reach a client that joined late: at least once a second.
@@ -2142,7 +2284,7 @@ fn a_fleet_runs_two_gearboxes_in_their_namespaces_on_one_participant() {
             "--topics".into(),
             "accel/bearing1_radial,state".into(),
             "--duration".into(),
-            "6".into(),
+            wall_arg(6.0),
         ];
         if let Some(p) = npz {
             args.extend(["--samples-out".into(), p.display().to_string()]);
@@ -2222,7 +2364,7 @@ fn a_fleet_runs_two_gearboxes_in_their_namespaces_on_one_participant() {
             assert!((f_m - rpm * 24.0 / 60.0).abs() < 1.0, "{ns}: f_m {f_m}");
         }
     }
-    let (code, log) = node.wait(Duration::from_secs(40));
+    let (code, log) = node.wait(wall(40.0));
     assert_eq!(code, 0, "{log}");
     let r = read_report(&report);
     let instances = r["instances"].as_array().unwrap();
@@ -2278,7 +2420,7 @@ fn sigterm_finalises_every_recording_of_a_fleet() {
         "gearbox-sim /gb2: node /gb2/gearbox_sim",
         Duration::from_secs(30),
     );
-    std::thread::sleep(Duration::from_secs(3));
+    std::thread::sleep(wall(3.0));
     node.signal("TERM");
     let (code, log) = node.wait(Duration::from_secs(20));
     assert_eq!(code, 0, "{log}");
