@@ -69,7 +69,8 @@ fn ageing_to_the_wear_limit_stops_the_node_with_the_bag_finalised() {
         "{message} vs {limit:e}"
     );
     // It stopped at the limit, not at the 300 s: 1.5 % of the limit is ≈ 0.3 s of ageing, plus
-    // the simulated time the builder's bisection takes on its own thread (~1 s of wall time).
+    // up to two 1 % steps (unpaced, the simulation waits for a build in flight once the next is
+    // due; before, next to a busy core the builder at nice 19 never got to the limit).
     eprintln!("end of life after {} s simulated", r["simulated_s"]);
     // The bag: finalised (metadata.yaml counts what the file holds), the wear in `state`
     // rising to the limit and held there, the last FaultState listing `worn_out` at it.

@@ -619,6 +619,97 @@ mod tests {
         }
     }
 
+    /// Unpaced, the simulation does not run away from its tables: with a builder that takes
+    /// 0.4 s of wall clock per request (as one at nice 19 starved by other load), accelerated
+    /// ageing over 1.5 simulated s keeps the wear the state reports (the level of the tables in
+    /// use) within two ageing steps (1 % of the level, ≥ 1e6 cycles, each) and three blocks'
+    /// wear of the wear accrued. Without the wait the model ran on at its own speed and the
+    /// tables fell one 0.4 s of blocks further behind with every build.
+    #[test]
+    fn unpaced_ageing_waits_for_a_slow_builder() {
+        use serde_json::json;
+        let start = 1e8;
+        let rate = 2e3;
+        let params = params_with(&[
+            ("realtime_factor", json!(0.0)),
+            ("wear_cycles", json!(start)),
+            ("wear_rate", json!(rate)),
+        ]);
+        let z1 = params.gear.z1 as f64;
+        let tele = Telemetry::new(&params, mesh_tables(&params, start).unwrap()).unwrap();
+        let block_duration = tele.block_duration();
+        let (_cmd_tx, cmd_rx) = mpsc::sync_channel(COMMAND_QUEUE);
+        let (block_tx, block_rx) = mpsc::sync_channel::<Block>(QUEUE_BLOCKS);
+        let (build_tx, slow_rx) = mpsc::sync_channel::<BuildRequest>(1);
+        let (slow_tx, build_rx) = mpsc::sync_channel(1);
+        let (built_tx, built_rx) = mpsc::sync_channel(1);
+        let (notes_tx, _notes_rx) = mpsc::sync_channel(NOTE_QUEUE);
+        let delay = std::thread::spawn(move || {
+            for r in slow_rx {
+                std::thread::sleep(Duration::from_millis(400));
+                if slow_tx.send(r).is_err() {
+                    break;
+                }
+            }
+        });
+        let builder = std::thread::spawn(move || build_loop(build_rx, built_tx));
+        let sim = std::thread::spawn(move || {
+            let channels = SimChannels {
+                commands: cmd_rx,
+                blocks: block_tx,
+                build_tx,
+                built_rx,
+                notes: notes_tx,
+            };
+            let stop = Arc::new(AtomicBool::new(false));
+            sim_loop(
+                tele,
+                params,
+                channels,
+                stop,
+                Arc::new(Stats::new()),
+                Some(1.5),
+            )
+        });
+        // The wear accrued as the simulation accrues it: each block at the pinion speed it
+        // starts with (the previous block's end).
+        let mut accrued = start;
+        let mut speed_rpm = 5818.0;
+        let mut worst: f64 = 0.0;
+        let mut n = 0;
+        for b in block_rx {
+            accrued += rate * z1 * speed_rpm / 60.0 * block_duration;
+            let state = b
+                .messages
+                .iter()
+                .find_map(|m| match m {
+                    TelemetryMessage::State(s) => Some(s.clone()),
+                    _ => None,
+                })
+                .expect("a state per block");
+            // Two steps, and three blocks' wear: each step is seen at the end of a block, the
+            // block computed while the wait is flagged still has the older tables.
+            let bound = 2.0 * (0.01 * accrued).max(1e6)
+                + 3.0 * rate * z1 * speed_rpm / 60.0 * block_duration;
+            let lag = accrued - state.wear_cycles;
+            worst = worst.max(lag);
+            assert!(
+                lag <= bound,
+                "block {n}: the tables at N_s = {:e}, the wear accrued {accrued:e}: {lag:e} behind (at most {bound:e})",
+                state.wear_cycles
+            );
+            speed_rpm = state.pinion_speed_rpm;
+            n += 1;
+        }
+        sim.join().unwrap();
+        delay.join().unwrap();
+        builder.join().unwrap();
+        assert_eq!(n, 150);
+        eprintln!(
+            "unpaced ageing, a 0.4 s builder: the tables at most {worst:e} cycles behind the wear"
+        );
+    }
+
     #[test]
     fn p99_is_the_99th_percentile() {
         // 99 samples in bin 2 (0.2–0.3 ms), one in bin 50: p99 is bin 2's upper edge.

@@ -205,6 +205,15 @@ pub(super) fn sim_loop(
     let mut requested_faults = params.faults.clone();
     let mut effective_faults = params.faults.clone();
     let mut in_flight = false;
+    // The wear level of the build in flight (of the last one sent).
+    let mut requested_wear = tables_wear;
+    // Unpaced (realtime_factor 0) there is no clock to keep: once the next build is due while
+    // one is still in flight, the simulation waits for it, so the tables lag the wear at most
+    // one step more and never fall behind without bound (a builder at nice 19 next to other
+    // load got ~1 % of a core, and an unpaced ageing run went on for minutes past the wear limit
+    // it never saw). Paced, the simulation never waits: the tables land when they are built.
+    let unpaced = params.node.realtime_factor == 0.0;
+    let mut wait_for_build = false;
     // The wear limit once reached (the wear level stays at or below it) and its ground truth.
     let mut worn: Option<(f64, Fault)> = None;
     // An end-of-life change the main thread has not taken yet (sent when the queue has room).
@@ -252,7 +261,11 @@ pub(super) fn sim_loop(
         }
         // New mesh tables and faults, made off this thread, swap in between blocks; the
         // faults' ground truth goes out with the first block computed with them.
-        while let Ok(built) = built_rx.try_recv() {
+        while let Some(built) = if std::mem::take(&mut wait_for_build) {
+            built_rx.recv().ok()
+        } else {
+            built_rx.try_recv().ok()
+        } {
             if let Some(tables) = built.tables {
                 tele.simulation_mut().set_tables(tables);
                 tele.set_wear_cycles(built.wear);
@@ -316,9 +329,7 @@ pub(super) fn sim_loop(
         if let Some((l, _)) = &worn {
             wear_target = wear_target.min(*l);
         }
-        // A set wear level is built exactly; accelerated ageing steps by 1 % (≥ 1e6 cycles).
-        let gap = (wear_target - tables_wear).abs();
-        let wear_due = gap > 0.0 && (wear_rate == 0.0 || gap >= (0.01 * wear_target).max(1e6));
+        let wear_due = wear_build_due(wear_target, tables_wear, wear_rate);
         let torque_changed = params.operating.load_torque != tables_torque;
         let gear_changed = params.faults.gear != requested_faults.gear;
         let tables = wear_due || torque_changed || gear_changed;
@@ -332,9 +343,15 @@ pub(super) fn sim_loop(
             };
             if build_tx.try_send(request).is_ok() {
                 in_flight = true;
+                requested_wear = wear_target;
                 tables_torque = params.operating.load_torque;
                 requested_faults = params.faults.clone();
             }
+        }
+        if unpaced && in_flight {
+            wait_for_build = wear_build_due(wear_target, requested_wear, wear_rate)
+                || params.operating.load_torque != tables_torque
+                || params.faults != requested_faults;
         }
         let t0 = Instant::now();
         let mut messages = Vec::with_capacity(tele.sensor_names().count() + 3);
@@ -372,6 +389,14 @@ pub(super) fn sim_loop(
     if let Some(m) = end_of_life_note {
         let _ = notes.send(SimNote::EndOfLife(m));
     }
+}
+
+/// Whether tables at the wear level `target` are due over tables at `built` (cycles): a set
+/// wear level is built exactly; accelerated ageing (`wear_rate` > 0) steps by 1 % (≥ 1e6
+/// cycles).
+fn wear_build_due(target: f64, built: f64, wear_rate: f64) -> bool {
+    let gap = (target - built).abs();
+    gap > 0.0 && (wear_rate == 0.0 || gap >= (0.01 * target).max(1e6))
 }
 
 /// The publisher thread: sends each block when its last sample is due.
