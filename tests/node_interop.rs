@@ -215,6 +215,13 @@ impl NodeProc {
         );
     }
 
+    /// SIGSTOP, `sig`, then SIGCONT, from one shell: what coreutils `timeout` sends a process
+    /// that was stopped (it follows the signal with SIGCONT in case). Both are pending when the
+    /// process resumes, so its handlers see the two at once.
+    fn signal_then_cont(&self, sig: &str) {
+        signal_then_cont(self.child.id(), sig);
+    }
+
     fn signal(&self, sig: &str) {
         let ok = Command::new("kill")
             .args([&format!("-{sig}"), &self.child.id().to_string()])
@@ -244,6 +251,19 @@ impl Drop for NodeProc {
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
+}
+
+/// Sends SIGSTOP, `sig` and SIGCONT to `pid` from one `sh` (see
+/// [`NodeProc::signal_then_cont`]).
+fn signal_then_cont(pid: u32, sig: &str) {
+    let ok = Command::new("sh")
+        .args([
+            "-c",
+            &format!("kill -STOP {pid} && kill -{sig} {pid} && kill -CONT {pid}"),
+        ])
+        .status()
+        .is_ok_and(|s| s.success());
+    assert!(ok, "kill -{sig} then -CONT");
 }
 
 fn rand_suffix() -> u128 {
@@ -1271,15 +1291,61 @@ fn replay_refuses_ctrl_z_and_stops_loudly_after_a_stop_then_continue() {
         log.contains("the process was stopped and continued"),
         "{log}"
     );
+
+    // SIGTERM then SIGCONT, as coreutils `timeout` sends them (to a stopped replay here): a
+    // stop as asked, exit 0.
+    let err2 = common::tmp("replay-term-cont.err");
+    let child = Command::new(node_bin())
+        .args([
+            "replay",
+            bag.to_str().unwrap(),
+            "--loop",
+            "--start-delay",
+            "0",
+        ])
+        .env("ROS_DOMAIN_ID", "153")
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(&err2).unwrap())
+        .spawn()
+        .map(Killed)
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(2));
+    signal_then_cont(child.0.id(), "TERM");
+    let mut child = child;
+    let end = Instant::now() + Duration::from_secs(10);
+    let status = loop {
+        if let Some(s) = child.0.try_wait().unwrap() {
+            break s;
+        }
+        assert!(Instant::now() < end, "the replay ran on after SIGTERM");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let log = std::fs::read_to_string(&err2).unwrap();
+    assert_eq!(status.code(), Some(0), "{log}");
+    assert!(log.contains(", stopped by signal"), "{log}");
+    assert!(!log.contains("stopped and continued"), "{log}");
 }
 
 #[test]
 fn signals_finalise_the_recording_and_a_bad_record_dir_never_stops_the_node() {
     let Some(py) = peer_python() else { return };
     let _one = serial();
-    for (i, sig) in ["INT", "TERM"].iter().enumerate() {
-        let domain = 116 + i as u16;
-        let rec = common::tmp(&format!("node-rec-{sig}"));
+    // The later cases are what coreutils `timeout` sends a stopped process: the signal, then
+    // SIGCONT. The signal is the reason, exit 0, not "stopped and continued". (Which of the two
+    // the node sees first is a race: before the fix, 1 such run in 6 failed (measured), so the
+    // three cases catch that regression about 4 times in 10; the replay's case below, whose
+    // handlers set flags, caught it every time.)
+    let cases = [
+        ("INT", false),
+        ("TERM", false),
+        ("INT", true),
+        ("TERM", true),
+        ("INT", true),
+    ];
+    for (i, (sig, cont)) in cases.into_iter().enumerate() {
+        let domain = [116, 117, 132, 133, 134][i];
+        let rec = common::tmp(&format!("node-rec-{i}-{sig}"));
         let _ = std::fs::remove_dir_all(&rec);
         let node = NodeProc::start(
             domain,
@@ -1294,9 +1360,13 @@ fn signals_finalise_the_recording_and_a_bad_record_dir_never_stops_the_node() {
             &[],
         );
         std::thread::sleep(wall(3.0));
-        node.signal(sig);
+        if cont {
+            node.signal_then_cont(sig);
+        } else {
+            node.signal(sig);
+        }
         let (code, log) = node.wait(Duration::from_secs(15));
-        assert_eq!(code, 0, "{log}");
+        assert_eq!(code, 0, "SIG{sig}, SIGCONT {cont}: {log}");
         assert!(log.contains(&format!("stopped (SIG{sig})")), "{log}");
         finalised_bag(&rec, &format!("SIG{sig}"));
     }

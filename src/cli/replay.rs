@@ -46,7 +46,7 @@ pub fn run(args: &ReplayArgs, _ros: &RosArgs) -> Result<(), CliError> {
         )));
     }
     let env = ros_env(|k| std::env::var(k).ok()).map_err(CliError::Input)?;
-    let (stop, resumed) = stop_flag()?;
+    let sig = signals()?;
     let options = ReplayOptions {
         rate: args.rate,
         repeat: args.repeat,
@@ -54,7 +54,7 @@ pub fn run(args: &ReplayArgs, _ros: &RosArgs) -> Result<(), CliError> {
         start_delay: args.start_delay,
         wait_for_readers: args.wait_for_readers,
     };
-    let report = replay(&args.bag, &options, &env, stop.clone()).map_err(|e| match e {
+    let report = replay(&args.bag, &options, &env, sig.stop.clone()).map_err(|e| match e {
         ReplayError::Ros(m) => CliError::Run(m),
         other => CliError::Input(other.to_string()),
     })?;
@@ -65,13 +65,13 @@ pub fn run(args: &ReplayArgs, _ros: &RosArgs) -> Result<(), CliError> {
         if report.published.len() == 1 { "" } else { "s" },
         report.loops,
         if report.loops == 1 { "" } else { "s" },
-        if stop.load(Ordering::Relaxed) {
+        if sig.stop.load(Ordering::Relaxed) {
             ", stopped by signal"
         } else {
             ""
         }
     );
-    if resumed.load(Ordering::Relaxed) {
+    if sig.stopped_and_continued() {
         return Err(CliError::Run(gearbox_sim::ros::dds::stopped_and_continued(
             &format!("the replay stopped after {total} messages"),
         )));
@@ -79,14 +79,40 @@ pub fn run(args: &ReplayArgs, _ros: &RosArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// SIGINT / SIGTERM set the returned `stop` flag (the replay stops between messages); a second
-/// signal while it stops ends the process at once (exit status 128 + signal), as in `record`.
-/// A stop breaks the DDS participant (src/ros/dds.rs), so SIGTSTP (Ctrl-Z) is refused with a
-/// line on stderr, and a SIGCONT (after a stop that cannot be refused) sets `stop` and the
-/// second flag, `resumed`: the replay ends with an error.
-fn stop_flag() -> Result<(Arc<AtomicBool>, Arc<AtomicBool>), CliError> {
-    let stop = Arc::new(AtomicBool::new(false));
-    let resumed = Arc::new(AtomicBool::new(false));
+/// The flags of the replay's signals.
+struct Signals {
+    /// The replay stops between messages: SIGINT, SIGTERM or SIGCONT came.
+    stop: Arc<AtomicBool>,
+    /// SIGINT or SIGTERM came.
+    interrupted: Arc<AtomicBool>,
+    /// SIGCONT came: the process was stopped and has run again.
+    resumed: Arc<AtomicBool>,
+}
+
+impl Signals {
+    /// A stop then continue with no SIGINT/SIGTERM (which `timeout` follows with a SIGCONT in
+    /// case the process was stopped, and whose handler may run on another thread a moment
+    /// after the SIGCONT's).
+    fn stopped_and_continued(&self) -> bool {
+        if !self.resumed.load(Ordering::SeqCst) || self.interrupted.load(Ordering::SeqCst) {
+            return false;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        !self.interrupted.load(Ordering::SeqCst)
+    }
+}
+
+/// SIGINT / SIGTERM set `stop` (the replay stops between messages); a second one while it
+/// stops ends the process at once (exit status 128 + signal), as in `record`. A stop breaks the
+/// DDS participant (src/ros/dds.rs), so SIGTSTP (Ctrl-Z) is refused with a line on stderr, and
+/// a SIGCONT (after a stop that cannot be refused) sets `stop` and `resumed`: the replay ends
+/// with an error, unless a SIGINT/SIGTERM came with it (as coreutils `timeout` sends them).
+fn signals() -> Result<Signals, CliError> {
+    let sig = Signals {
+        stop: Arc::new(AtomicBool::new(false)),
+        interrupted: Arc::new(AtomicBool::new(false)),
+        resumed: Arc::new(AtomicBool::new(false)),
+    };
     #[cfg(unix)]
     {
         let reg = || -> std::io::Result<()> {
@@ -101,8 +127,8 @@ Ctrl-C\n";
                     libc::write(2, REFUSED.as_ptr().cast(), REFUSED.len());
                 })?;
             }
-            signal_hook::flag::register(signal_hook::consts::SIGCONT, resumed.clone())?;
-            signal_hook::flag::register(signal_hook::consts::SIGCONT, stop.clone())?;
+            signal_hook::flag::register(signal_hook::consts::SIGCONT, sig.resumed.clone())?;
+            signal_hook::flag::register(signal_hook::consts::SIGCONT, sig.stop.clone())?;
             Ok(())
         };
         reg().map_err(|e| {
@@ -110,16 +136,17 @@ Ctrl-C\n";
         })?;
     }
     #[cfg(unix)]
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+    for s in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         let reg = || -> std::io::Result<()> {
-            // The shutdown goes first: it sees the flag of an earlier signal only.
-            signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, stop.clone())?;
-            signal_hook::flag::register(sig, stop.clone())?;
+            // The shutdown goes first: it sees the flag of an earlier SIGINT/SIGTERM only (not
+            // the SIGCONT's, which may run at the same time on another thread).
+            signal_hook::flag::register_conditional_shutdown(s, 128 + s, sig.interrupted.clone())?;
+            signal_hook::flag::register(s, sig.interrupted.clone())?;
+            signal_hook::flag::register(s, sig.stop.clone())?;
             Ok(())
         };
-        reg().map_err(|e| {
-            CliError::Run(format!("cannot install the handler of signal {sig}: {e}"))
-        })?;
+        reg()
+            .map_err(|e| CliError::Run(format!("cannot install the handler of signal {s}: {e}")))?;
     }
-    Ok((stop, resumed))
+    Ok(sig)
 }

@@ -4,7 +4,6 @@
 //! async runtime and publishes with `async_publish`, so a slow reliable reader delays this
 //! loop's next message, never the spinner or another thread.
 
-use futures::FutureExt as _;
 use ros2_client::{Message, NodeLoggingHandle, RmwRequestId, Server};
 
 use super::*;
@@ -425,14 +424,16 @@ impl MainLoop<'_> {
                 _ = sigcont.recv() => {
                     // `timeout` (and some supervisors) send SIGCONT right after the SIGINT or
                     // SIGTERM, in case the process was stopped: the signal that asked for the
-                    // stop is the reason, whichever of the two this select took first.
-                    if sigint.recv().now_or_never().is_some() {
-                        return StopReason::Signal("SIGINT");
-                    }
-                    if sigterm.recv().now_or_never().is_some() {
-                        return StopReason::Signal("SIGTERM");
-                    }
-                    return StopReason::Resumed;
+                    // stop is the reason, whichever of the two this select took first. Their
+                    // handlers may run on two threads at once, so the other one is waited for
+                    // a moment.
+                    let asked = tokio::time::timeout(Duration::from_millis(50), async {
+                        tokio::select! {
+                            _ = sigint.recv() => StopReason::Signal("SIGINT"),
+                            _ = sigterm.recv() => StopReason::Signal("SIGTERM"),
+                        }
+                    });
+                    return asked.await.unwrap_or(StopReason::Resumed);
                 },
             }
         }
