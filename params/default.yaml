@@ -218,6 +218,12 @@ gearbox_sim:
     # Wall-clock pace: 1 = real time, 2 = twice as fast, 0 = as fast as the model runs (the node
     # then publishes /clock for use_sim_time subscribers; it does too at any pace other than 1).
     realtime_factor: 1.0
+    # How far the simulation may run ahead of the wall clock, s (the publish queue, in whole
+    # blocks): more rides out longer stretches of a busy or slow machine without a deadline
+    # miss; less makes a live change show sooner in the stream (it shows this much later once
+    # the queue is full). 0.32 s: a 0.3 s stall of both vCPUs missed nothing (0.16 s: ~40
+    # misses); a speed change reached the stream 343-350 ms after the set (docs/performance.md).
+    lookahead_s: 0.32
     # The pinion speed follows a new speed_rpm set point at this rate (run-ups, coast-downs).
     speed_ramp_rpm_per_s: 500.0
     # Accelerated ageing for run-to-failure data: wear cycles N_s added per simulated mesh cycle

@@ -2507,6 +2507,52 @@ fn sigterm_finalises_every_recording_of_a_fleet() {
     }
 }
 
+/// `lookahead_s` bounds how far the simulation runs ahead of the wall clock. A block is
+/// computed once the publish queue (Q blocks) has room, so it is ready at most Q + 2 blocks'
+/// wall time before its deadline (Q in the queue, one in the publisher's hand, one being
+/// published): with `lookahead_s` 0.02 (Q = 2) the least lead is at most 4 blocks. At the
+/// defaults (Q = 32) the least lead is the start's 100 ms (the first block), the queue never
+/// empty.
+#[test]
+fn lookahead_s_bounds_how_far_the_simulation_runs_ahead() {
+    let Some(_py) = peer_python() else { return };
+    let _one = serial();
+    let block_wall_s = 0.01 / pace();
+    let mut least = Vec::new();
+    for (domain, set) in [(135, None), (136, Some("lookahead_s=0.02"))] {
+        let report = common::tmp(&format!("node-lookahead-{domain}.json"));
+        let mut args = vec![
+            "run",
+            "--duration",
+            "1.5",
+            "--report-json",
+            report.to_str().unwrap(),
+        ];
+        if let Some(s) = set {
+            args.extend(["--set", s]);
+        }
+        let node = NodeProc::start(domain, &args, &[]);
+        let (code, log) = node.wait(wall(30.0));
+        assert_eq!(code, 0, "{log}");
+        let blocks = if set.is_some() { 2 } else { 32 };
+        assert!(log.contains(&format!("lookahead {blocks} blocks")), "{log}");
+        let r = read_report(&report);
+        assert_eq!(r["blocks_published"], 150, "{r}");
+        least.push(r["min_block_lead_s"].as_f64().unwrap());
+    }
+    assert!(
+        least[0] > 0.08,
+        "defaults: least lead {} s, the start's 0.1 s expected",
+        least[0]
+    );
+    assert!(
+        least[1] <= 4.0 * block_wall_s + 1e-3,
+        "lookahead_s 0.02: least lead {} s, more than 4 blocks ({} s)",
+        least[1],
+        4.0 * block_wall_s
+    );
+}
+
 /// A fleet case in a fresh folder: (the folder, its fleet.yaml holding `yaml`, the
 /// report-json path, the `record_dir=<folder>/bags` override).
 fn fleet_case(name: &str, yaml: &str) -> (PathBuf, PathBuf, PathBuf, String) {

@@ -120,6 +120,7 @@ pub struct RawParams {
     pub tacho_pulses_per_rev: u32,
     pub sensors: BTreeMap<String, RawSensor>,
     pub realtime_factor: f64,
+    pub lookahead_s: f64,
     pub speed_ramp_rpm_per_s: f64,
     pub wear_rate: f64,
     pub end_of_life: String,
@@ -248,6 +249,10 @@ pub enum Compression {
 pub struct NodeParams {
     /// Simulated seconds per wall-clock second; 0 = as fast as possible.
     pub realtime_factor: f64,
+    /// How far the simulation may run ahead of the wall clock, simulated s (the publish queue,
+    /// rounded up to whole blocks): what absorbs a stretch in which the simulation thread gets
+    /// less than real time's share of a core, and how late a live change shows in the stream.
+    pub lookahead_s: f64,
     /// Rate at which the pinion speed follows its set point, rad/s².
     pub speed_ramp: f64,
     /// Wear cycles N_s added per simulated mesh cycle, dimensionless (0 = constant wear).
@@ -675,6 +680,14 @@ mod tests {
             (
                 "pinion_bore_radius_mm=0",
                 "--set pinion_bore_radius_mm: parameter `pinion_bore_radius_mm` = 0: must be in (0, inf)",
+            ),
+            (
+                "lookahead_s=0",
+                "--set lookahead_s: parameter `lookahead_s` = 0: must be in (0, 10]",
+            ),
+            (
+                "lookahead_s=11",
+                "--set lookahead_s: parameter `lookahead_s` = 11: must be in (0, 10]",
             ),
             (
                 "wear_steps=0",

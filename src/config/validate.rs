@@ -694,6 +694,7 @@ impl RawParams {
         )?;
         Ok(NodeParams {
             realtime_factor: c.range("realtime_factor", self.realtime_factor, 0.0..=1000.0)?,
+            lookahead_s: c.range("lookahead_s", self.lookahead_s, lo_open(0.0..=10.0))?,
             speed_ramp: rpm_to_rad_per_s(c.range(
                 "speed_ramp_rpm_per_s",
                 self.speed_ramp_rpm_per_s,

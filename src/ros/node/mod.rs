@@ -40,12 +40,16 @@ use crate::telemetry::{
 /// The default node name.
 pub const NODE_NAME: &str = crate::config::NODE_NAME;
 
-/// Blocks the simulation may run ahead of the wall clock (the publish queue), 320 ms at
-/// defaults: it absorbs the moments the simulation thread gets less than the real-time share
-/// of a core (another process, a host that runs the virtual CPU slow for a while; its compute
-/// factor is 1.3–3.6 at defaults, depending on the machine). A live parameter change takes
-/// effect in the stream this much simulated time later (once the queue is full).
-pub const QUEUE_BLOCKS: usize = 32;
+/// Blocks the simulation may run ahead of the wall clock (the publish queue): `lookahead_s`
+/// (simulated s; 0.32 at defaults) of blocks of `block_duration` s, rounded up, at least one.
+/// It absorbs the moments the simulation thread gets less than the real-time share of a core
+/// (another process, a host that runs the virtual CPU slow for a while; its compute factor is
+/// 1.3–3.6 at defaults, depending on the machine). A live parameter change takes effect in the
+/// stream this much simulated time later (once the queue is full).
+pub fn queue_blocks(lookahead_s: f64, block_duration: f64) -> usize {
+    // The 1e-9 keeps 0.32 s of 0.01 s blocks at 32, not 33 from the rounding of the quotient.
+    ((lookahead_s / block_duration - 1e-9).ceil() as usize).max(1)
+}
 
 /// Time from start to the first block's deadline, s: room for the first blocks to be computed.
 const START_LEAD_S: f64 = 0.1;
@@ -303,7 +307,8 @@ fn run_in(
     let stats = Arc::new(Stats::new());
     let (cmd_tx, cmd_rx) = mpsc::sync_channel::<LiveChange>(COMMAND_QUEUE);
     let (notes_tx, notes_rx) = mpsc::sync_channel::<SimNote>(NOTE_QUEUE);
-    let (block_tx, block_rx) = mpsc::sync_channel::<Block>(QUEUE_BLOCKS);
+    let lookahead_blocks = queue_blocks(params.node.lookahead_s, block_duration);
+    let (block_tx, block_rx) = mpsc::sync_channel::<Block>(lookahead_blocks);
     // At most one build in flight, one answer each.
     let (build_tx, build_rx) = mpsc::sync_channel::<BuildRequest>(1);
     let (built_tx, built_rx) = mpsc::sync_channel::<Built>(1);
@@ -384,7 +389,7 @@ fn run_in(
     };
     let started = Instant::now();
     log(&format!(
-        "node {fqn} on ROS domain {} ({}), parameter services for {}; {} sensors at {} Hz, blocks of {} samples; realtime_factor {}",
+        "node {fqn} on ROS domain {} ({}), parameter services for {}; {} sensors at {} Hz, blocks of {} samples; realtime_factor {}, lookahead {} blocks",
         settings.env.domain_id,
         match settings.env.range {
             DiscoveryRange::Localhost => "localhost only",
@@ -398,6 +403,7 @@ fn run_in(
         params.telemetry.sample_rate,
         params.telemetry.block_samples,
         realtime_factor,
+        lookahead_blocks,
     ));
     ros2_client::rosout!(
         logger,
@@ -489,6 +495,24 @@ mod tests {
         assert_eq!(full_topic("/gb", "state", &remaps), "/gb/truth");
     }
 
+    /// The publish queue of `lookahead_s`: whole blocks, rounded up, at least one; the defaults'
+    /// 0.32 s of 10 ms blocks is 32 (not 33 from the quotient's rounding).
+    #[test]
+    fn lookahead_is_whole_blocks() {
+        let params = params_with(&[]);
+        let d = Telemetry::new(&params, mesh_tables(&params, 0.0).unwrap())
+            .unwrap()
+            .block_duration();
+        assert!((d - 0.01).abs() < 1e-15, "{d}");
+        assert_eq!(queue_blocks(params.node.lookahead_s, d), 32);
+        assert_eq!(queue_blocks(0.16, d), 16);
+        assert_eq!(queue_blocks(0.0101, d), 2);
+        assert_eq!(queue_blocks(0.001, d), 1);
+        assert_eq!(queue_blocks(10.0, d), 1000);
+        // 1 s of 4096-sample blocks at 48 kHz (85.3 ms each): 12 blocks.
+        assert_eq!(queue_blocks(1.0, 4096.0 / 48_000.0), 12);
+    }
+
     /// One second of blocks: 100 at the defaults (512 samples at 51.2 kHz, 10 ms a block),
     /// scaled by a faster pace, real time for "as fast as possible" (0), never below 10.
     #[test]
@@ -520,7 +544,8 @@ mod tests {
         let tele = Telemetry::new(&params, mesh_tables(&params, 0.0).unwrap()).unwrap();
         let block_duration = tele.block_duration();
         let (cmd_tx, cmd_rx) = mpsc::sync_channel(COMMAND_QUEUE);
-        let (block_tx, block_rx) = mpsc::sync_channel::<Block>(QUEUE_BLOCKS);
+        let (block_tx, block_rx) =
+            mpsc::sync_channel::<Block>(queue_blocks(params.node.lookahead_s, block_duration));
         let (build_tx, build_rx) = mpsc::sync_channel(1);
         let (built_tx, built_rx) = mpsc::sync_channel(1);
         let (notes_tx, _notes_rx) = mpsc::sync_channel(NOTE_QUEUE);
@@ -639,7 +664,8 @@ mod tests {
         let tele = Telemetry::new(&params, mesh_tables(&params, start).unwrap()).unwrap();
         let block_duration = tele.block_duration();
         let (_cmd_tx, cmd_rx) = mpsc::sync_channel(COMMAND_QUEUE);
-        let (block_tx, block_rx) = mpsc::sync_channel::<Block>(QUEUE_BLOCKS);
+        let (block_tx, block_rx) =
+            mpsc::sync_channel::<Block>(queue_blocks(params.node.lookahead_s, block_duration));
         let (build_tx, slow_rx) = mpsc::sync_channel::<BuildRequest>(1);
         let (slow_tx, build_rx) = mpsc::sync_channel(1);
         let (built_tx, built_rx) = mpsc::sync_channel(1);

@@ -17,7 +17,8 @@ pub(super) const INDICATOR_QUEUE: usize = 64;
 pub(super) struct SimChannels {
     /// Live changes in ([`COMMAND_QUEUE`]).
     pub(super) commands: Receiver<LiveChange>,
-    /// Computed blocks out ([`QUEUE_BLOCKS`]; the thread waits when it is full).
+    /// Computed blocks out ([`queue_blocks`](super::queue_blocks) of `lookahead_s`; the thread waits when it
+    /// is full).
     pub(super) blocks: SyncSender<Block>,
     /// Requests to the builder (at most one in flight) and what it built.
     pub(super) build_tx: SyncSender<BuildRequest>,
