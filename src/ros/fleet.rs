@@ -143,9 +143,15 @@ pub fn parse_fleet(
                 )
                 .map_err(|e| bad(index, "record_dir", e.to_string()))?;
         }
-        let params = layers
-            .validate()
-            .map_err(|e| bad(index, "set", e.to_string()))?;
+        // A value of this entry's `set` is named by its source already (the file and entry):
+        // said once, not twice.
+        let params = layers.validate().map_err(|e| {
+            let m = e.to_string();
+            let m = m
+                .strip_prefix(&format!("{source}: "))
+                .map_or(m.clone(), str::to_string);
+            bad(index, "set", m)
+        })?;
         if let Some(o) = out.first() {
             let (a, b) = (o.params.node.realtime_factor, params.node.realtime_factor);
             if a != b {
@@ -240,6 +246,14 @@ mod tests {
             assert!(e.starts_with("fleet.yaml: "), "{e}");
             assert!(e.contains(want), "{text}: {e} (want {want})");
         }
+        // An out-of-range value of an entry's `set`: where, then what, once.
+        let e = parse("instances:\n  - namespace: /a\n    set: {lookahead_s: 0}\n")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "fleet.yaml: instances[0].set: parameter `lookahead_s` = 0: must be in (0, 10]"
+        );
         for text in ["instances: []\n", "instance:\n  - namespace: /a\n"] {
             let e = parse(text).expect_err(text).to_string();
             assert!(
